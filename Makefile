@@ -1,0 +1,33 @@
+# aspiration: set up, test, benchmark.  `make setup && make test` is all CI runs.
+SHELL := /bin/bash
+VENV  := .venv
+PY    := $(VENV)/bin/python
+MPIRUN := $(VENV)/bin/mpirun
+# MUMPS/BLAS threads would oversubscribe the two cores under mpirun
+export OMP_NUM_THREADS ?= 1
+
+.PHONY: setup test test-serial test-mpi lock clean
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: requirements.lock pyproject.toml
+	@PY_FOUND=$$(scripts/find-python.sh) || exit 1; \
+	echo "using $$PY_FOUND"; \
+	"$$PY_FOUND" -m venv $(VENV)
+	$(PY) -m pip install --quiet -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	@touch $@
+
+test: test-serial test-mpi
+
+test-serial: setup
+	$(PY) -m pytest -q tests
+
+test-mpi: setup
+	$(MPIRUN) -n 2 $(PY) -m pytest -q -m mpi -p no:cacheprovider tests
+
+lock: setup
+	$(PY) -m pip freeze --exclude-editable > requirements.lock.new && mv requirements.lock.new requirements.lock
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,5 @@
+import sys
+
+from aspiration.cli import main
+
+sys.exit(main())

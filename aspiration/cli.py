@@ -1,0 +1,86 @@
+"""The `aspirate` command. `main(argv)` returns the exit code and is tested directly.
+
+Exit codes: 0 success, 1 the run failed (the message names the state reached; results so far
+are on disk), 2 bad input (one line per problem).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from aspiration.config import ConfigError, load_scene
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+NOT_YET = {
+    "sweep": "parameter sweeps over MPI ranks",
+    "fit": "fitting material parameters to measured curves",
+    "table": "correction tables",
+    "plot": "plots of results",
+}
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="aspirate", description="Finite-element micropipette aspiration of cells.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    parser.add_argument("-q", "--quiet", action="store_true", help="only errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="solve one scene")
+    run.add_argument("config", type=Path)
+    run.add_argument("--out", type=Path, help="output directory (overrides output.directory)")
+    check = sub.add_parser("check", help="validate a scene without solving")
+    check.add_argument("config", type=Path)
+    for name, what in NOT_YET.items():
+        p = sub.add_parser(name, help=f"not available yet: {what}")
+        p.add_argument("args", nargs="*")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its one-line usage error
+        return EXIT_OK if exc.code == 0 else EXIT_BAD_INPUT
+    from aspiration.logs import configure
+
+    configure(logging.DEBUG if args.verbose else logging.ERROR if args.quiet else logging.INFO)
+    if args.command in NOT_YET:
+        return _error(f"'aspirate {args.command}' ({NOT_YET[args.command]}) is not implemented in this version")
+    try:
+        scene = load_scene(args.config)
+    except ConfigError as exc:
+        return _error(str(exc), EXIT_BAD_INPUT)
+    if args.command == "check":
+        _say(f"{args.config}: ok")
+        return EXIT_OK
+    return _run(scene, args.out or Path(scene.output.directory))
+
+
+def _run(scene, out: Path) -> int:
+    from aspiration.run import run_scene
+
+    result = run_scene(scene, out)
+    if result.status != "completed":
+        return _error(f"run failed: {result.message} (finished states are in {out})", EXIT_FAILED)
+    final = result.requested[-1]
+    _say(f"done: L/Rp = {final.length:.5f} at {scene.loading.pressures_Pa[-1]:g} Pa; results in {out}")
+    return EXIT_OK
+
+
+def _say(message: str) -> None:
+    from mpi4py import MPI
+
+    if MPI.COMM_WORLD.rank == 0:
+        print(message, file=sys.stdout, flush=True)
+
+
+def _error(message: str, code: int = EXIT_FAILED) -> int:
+    from mpi4py import MPI
+
+    if MPI.COMM_WORLD.rank == 0:
+        for line in message.splitlines():
+            print(f"aspirate: error: {line}", file=sys.stderr, flush=True)
+    return code

@@ -1,0 +1,86 @@
+"""The scene's geometry: mesh, markers and measures, built once (cf. pulse.Geometry)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import ufl
+from mpi4py import MPI
+
+import dolfinx_solver  # noqa: F401
+import dolfinx
+
+from aspiration.config import Scene
+from aspiration.scales import Scales
+from meshes import CellMesh, CellPlacement, Tags, cell_in_pipette
+
+# Facet integrals see the sharp contact onset: they are cheap (1D), so integrate them finely.
+SURFACE_QUADRATURE_DEGREE = 6
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Nondimensional geometry (units of Rp) with the measures every form uses."""
+
+    cell_mesh: CellMesh
+    corner_radius: float
+    outer_radius: float
+    quadrature_degree: int
+
+    @property
+    def mesh(self) -> dolfinx.mesh.Mesh:
+        return self.cell_mesh.mesh
+
+    @property
+    def facet_tags(self) -> dolfinx.mesh.MeshTags:
+        return self.cell_mesh.facet_tags
+
+    @property
+    def placement(self) -> CellPlacement:
+        return self.cell_mesh.placement
+
+    @property
+    def fillet_centre(self) -> tuple[float, float]:
+        return (1.0 + self.corner_radius, self.corner_radius)
+
+    @cached_property
+    def dx(self) -> ufl.Measure:
+        return ufl.Measure("dx", self.mesh, metadata={"quadrature_degree": self.quadrature_degree})
+
+    @cached_property
+    def ds(self) -> ufl.Measure:
+        return ufl.Measure("ds", self.mesh, subdomain_data=self.facet_tags,
+                           metadata={"quadrature_degree": SURFACE_QUADRATURE_DEGREE})
+
+    @property
+    def ds_contact(self) -> ufl.Measure:
+        """The surface that can reach the pipette: suction and contact live here only."""
+        return self.ds(int(Tags.CONTACT_SURFACE))
+
+    @property
+    def ds_outer(self) -> ufl.Measure:
+        return self.ds((int(Tags.CONTACT_SURFACE), int(Tags.FREE_SURFACE)))
+
+    @property
+    def num_cells(self) -> int:
+        return self.mesh.topology.index_map(self.mesh.topology.dim).size_global
+
+
+def build_geometry(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Geometry:
+    scales = Scales.of(scene)
+    m = scene.mesh
+    tongue = m.tongue_size_over_Rp if m.tongue_size_over_Rp is not None else 2 * m.mouth_size_over_Rp
+    corner = scales.length(scene.pipette.corner_um)
+    cell_mesh = cell_in_pipette(
+        scales.length(scene.cell.diameter_um / 2),
+        corner,
+        mouth_size=m.scaled(m.mouth_size_over_Rp),
+        tongue_size=m.scaled(tongue),
+        bulk_size=m.scaled(m.bulk_size_over_Rp),
+        contact_margin=m.contact_margin_over_Rp,
+        element=m.element,
+        comm=comm,
+    )
+    outer = 1.0 + scales.length(scene.pipette.wall_um)
+    return Geometry(cell_mesh, corner, outer, m.quadrature_degree)

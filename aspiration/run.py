@@ -1,0 +1,151 @@
+"""One scene from config to results: geometry, problem, seating, loading, outputs."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mpi4py import MPI
+
+import dolfinx_solver  # noqa: F401
+from dolfinx import fem
+
+from aspiration.config import Scene
+from aspiration.driver import AspirationRun, Equilibrium, RunFailed, State
+from aspiration.geometry import build_geometry
+from aspiration.outputs import CsvLog, FieldLog, OutputField, versions, write_json
+from aspiration.problem import AspirationProblem, build_problem
+from aspiration.scales import Scales
+
+log = logging.getLogger("aspiration")
+
+
+@dataclass
+class RunResult:
+    scene: Scene
+    states: list[State]
+    timings: dict[str, float]
+    status: str = "completed"
+    message: str = ""
+    counts: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def requested(self) -> list[State]:
+        return [s for s in self.states if s.requested]
+
+
+def output_fields(problem: AspirationProblem, eq: Equilibrium, scales: Scales) -> list[OutputField]:
+    """Displacement, pressure, contact pressure and Cauchy stress, in um and Pa."""
+    mesh = problem.geometry.mesh
+
+    def space(shape=()):
+        return fem.functionspace(mesh, ("Lagrange", 2, shape) if shape else ("Lagrange", 2))
+
+    def named(fs, name):
+        return fem.Function(fs, name=name)
+
+    stress_space = space((3, 3))
+    stress = fem.Expression(problem.cauchy_stress(), stress_space.element.interpolation_points)
+    return [
+        OutputField(named(space((2,)), "displacement_um"), problem.w.sub(0), scales.length_um),
+        OutputField(named(space(), "pressure_Pa"), problem.w.sub(1), scales.stress_Pa),
+        OutputField(named(space(), "contact_pressure_Pa"), eq.contact.pressure.expression, scales.stress_Pa),
+        OutputField(named(stress_space, "cauchy_stress_Pa"), stress, scales.stress_Pa),
+    ]
+
+
+def state_row(state: State, scales: Scales) -> dict:
+    return {
+        "step": state.step,
+        "time_s": None,  # equilibrium runs have no time
+        "pressure_Pa": scales.to_Pa(state.suction),
+        "length_um": scales.to_um(state.length),
+        "length_over_Rp": state.length,
+        "newton_iterations": state.iterations,
+        "requested": state.requested,
+        "penetration_over_Rp": state.penetration,
+        "seal_radius_um": scales.to_um(state.seal_radius),
+        "volume_change": state.volume_change,
+        "max_stretch": state.max_stretch,
+    }
+
+
+def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
+              jit_options: dict | None = None) -> RunResult:
+    out = Path(out_dir)
+    if comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+    comm.barrier()
+    scales = Scales.of(scene)
+    timings: dict[str, float] = {}
+
+    t0 = time.perf_counter()
+    geometry = build_geometry(scene, comm)
+    timings["mesh_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    problem = build_problem(scene, geometry)
+    eq = Equilibrium(problem, scene, jit_options)
+    fields = output_fields(problem, eq, scales) if scene.output.fields else []
+    timings["jit_s"] = time.perf_counter() - t0
+    counts = {"cells": geometry.num_cells, "dofs": problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs}
+    log.info("mesh %d cells (%s), %d dofs; mesh %.2f s, forms %.2f s", counts["cells"], scene.mesh.element,
+             counts["dofs"], timings["mesh_s"], timings["jit_s"])
+
+    csv_log = CsvLog(out / "aspiration.csv", comm)
+    field_log = FieldLog(out / "fields.xdmf", geometry.mesh, fields) if fields else None
+    io_seconds = 0.0
+
+    def on_state(state: State) -> None:
+        nonlocal io_seconds
+        t = time.perf_counter()
+        csv_log.write(state_row(state, scales))
+        if field_log is not None and state.requested:
+            field_log.write(float(sum(s.requested for s in run.states) - 1))
+        io_seconds += time.perf_counter() - t
+        log.info("dp = %7.2f Pa  L/Rp = %.5f  Newton %2d%s", scales.to_Pa(state.suction), state.length,
+                 state.iterations, "  *" if state.requested else "")
+
+    run = AspirationRun(scene, problem, eq, on_state)
+    result = RunResult(scene, run.states, timings, counts=counts)
+    t0 = time.perf_counter()
+    try:
+        run.seat()
+        run.load()
+    except RunFailed as exc:
+        result.status, result.message = "failed", str(exc)
+    finally:
+        timings["solve_s"] = time.perf_counter() - t0 - io_seconds
+        timings["io_s"] = io_seconds
+        csv_log.close()
+        if field_log is not None:
+            field_log.close()
+        write_json(out / "summary.json", summary(result, scales, eq), comm)
+    return result
+
+
+def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
+    states = result.states
+    requested = [
+        {"pressure_Pa": scales.to_Pa(s.suction), "length_um": scales.to_um(s.length), "length_over_Rp": s.length,
+         "newton_iterations": s.iterations, "penetration_over_Rp": s.penetration}
+        for s in result.requested[1:]
+    ]
+    solvers = {name: {"solves": s.stats.solves, "failures": s.stats.failures, "iterations": s.stats.iterations,
+                      "seconds": s.stats.seconds} for name, s in (("loading", eq.loading), ("seating", eq.seating))}
+    return {
+        "status": result.status,
+        "message": result.message,
+        "inputs": result.scene.model_dump(mode="json"),
+        "scales": {"Rp_um": scales.length_um, "G_Pa": scales.stress_Pa},
+        "final": requested[-1] if requested else None,
+        "equilibria": requested,
+        "converged_states": len(states),
+        "max_penetration_over_Rp": max((s.penetration for s in states), default=None),
+        "wall_time_s": result.timings,
+        "newton": solvers,
+        "mesh": result.counts,
+        "versions": versions(),
+    }

@@ -1,0 +1,12 @@
+"""Weak equilibrium in the reference configuration: the stress power of a first Piola stress."""
+
+from __future__ import annotations
+
+import ufl
+
+from forms.kinematics import displacement_gradient, radius
+
+
+def stress_power(P, v, X) -> ufl.core.expr.Expr:
+    """P : grad(v) R, the internal virtual work density of the axisymmetric body."""
+    return ufl.inner(P, displacement_gradient(v, X)) * radius(X)

@@ -1,0 +1,41 @@
+"""Axisymmetric kinematics in the r-z plane: 3x3 tensors with the hoop component (spec §4).
+
+Coordinates are (r, z) = (x[0], x[1]); vectors are (u_r, u_z). The hoop stretch r/R enters
+F as its (2, 2) entry, so det F is the true volume ratio J.
+"""
+
+from __future__ import annotations
+
+import ufl
+
+
+def radius(X) -> ufl.core.expr.Expr:
+    """The reference radial coordinate R, the weight of every axisymmetric integral."""
+    return X[0]
+
+
+def displacement_gradient(u, X) -> ufl.core.expr.Expr:
+    """3x3 grad u in cylindrical coordinates for a torsion-free axisymmetric field."""
+    g = ufl.grad(u)
+    return ufl.as_matrix(
+        [[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0], [0.0, 0.0, u[0] / radius(X)]]
+    )
+
+
+def deformation_gradient(u, X) -> ufl.core.expr.Expr:
+    return ufl.Identity(3) + displacement_gradient(u, X)
+
+
+def current_position(u, X) -> ufl.core.expr.Expr:
+    """x = X + u in the r-z plane."""
+    return X + u
+
+
+def in_plane(v) -> ufl.core.expr.Expr:
+    """A 2-vector (r, z) as a 3-vector (r, z, theta=0)."""
+    return ufl.as_vector([v[0], v[1], 0.0])
+
+
+def area_vector(F, N) -> ufl.core.expr.Expr:
+    """Nanson's formula: n da = J F^-T N dA (3-vector, per reference area incl. the hoop)."""
+    return ufl.det(F) * ufl.inv(F).T * in_plane(N)

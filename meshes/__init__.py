@@ -1,0 +1,18 @@
+"""gmsh geometry for the aspiration problem, in units of the pipette inner radius Rp.
+
+This package knows nothing of forms or configs: it turns numbers into tagged dolfinx meshes.
+"""
+
+from meshes.cell import CellMesh, CellPlacement, Tags, cell_in_pipette, place_cell
+from meshes.shell import ShellMesh, ShellTags, thick_shell
+
+__all__ = [
+    "CellMesh",
+    "CellPlacement",
+    "ShellMesh",
+    "ShellTags",
+    "Tags",
+    "cell_in_pipette",
+    "place_cell",
+    "thick_shell",
+]

@@ -1,0 +1,87 @@
+"""Shared gmsh session handling: element family options, quadratic geometry, hand-off to dolfinx."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from typing import Literal
+
+import gmsh
+from mpi4py import MPI
+
+import dolfinx_solver  # noqa: F401  (must precede dolfinx)
+from dolfinx.io import gmsh as dolfinx_gmsh
+
+Element = Literal["quadrilateral", "triangle"]
+GMSH_RANK = 0
+
+
+@contextlib.contextmanager
+def gmsh_model(name: str, comm: MPI.Comm) -> Iterator[gmsh.model | None]:
+    """A fresh gmsh model on rank 0 (None elsewhere); gmsh is finalized afterwards."""
+    if comm.rank != GMSH_RANK:
+        yield None
+        return
+    started_here = not gmsh.isInitialized()
+    if started_here:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add(name)
+    try:
+        yield gmsh.model
+    finally:
+        gmsh.model.remove()
+        if started_here:
+            gmsh.finalize()
+
+
+def set_element_options(element: Element, *, size_from_points: bool = False) -> None:
+    """Mesh options for all-quad or all-triangle second-order meshes. Sizes come from a
+    background field unless size_from_points."""
+    if element == "quadrilateral":
+        # Frontal-Delaunay for quads + full-quad recombination: a leftover triangle would
+        # give dolfinx a mixed-cell mesh it refuses.
+        gmsh.option.setNumber("Mesh.Algorithm", 8)
+        gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 2)
+        gmsh.option.setNumber("Mesh.RecombineAll", 1)
+    elif element == "triangle":
+        gmsh.option.setNumber("Mesh.Algorithm", 6)
+        gmsh.option.setNumber("Mesh.RecombineAll", 0)
+    else:
+        raise ValueError(f"element must be 'quadrilateral' or 'triangle', got {element!r}")
+    gmsh.option.setNumber("Mesh.ElementOrder", 2)
+    gmsh.option.setNumber("Mesh.SecondOrderIncomplete", 0)  # 9-node quads (Q2 geometry)
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", int(size_from_points))
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+
+
+def generate_and_convert(model: gmsh.model | None, comm: MPI.Comm) -> dolfinx_gmsh.MeshData:
+    """Generate the 2D second-order mesh on rank 0 and distribute it over comm."""
+    if model is not None:
+        model.mesh.generate(2)
+        model.mesh.setOrder(2)
+    return dolfinx_gmsh.model_to_mesh(model if model is not None else gmsh.model, comm, GMSH_RANK, gdim=2)
+
+
+SIZE_GROWTH = 0.3  # element size grows by this much per unit distance from a refined point
+REFINED_RADIUS = 0.25  # the smallest size holds within this distance of its point
+
+
+def grade_sizes(model: gmsh.model, refined_points: list[tuple[int, float]], bulk_size: float) -> None:
+    """Background size: bulk_size, reduced linearly toward each (point tag, size) pair."""
+    field = model.mesh.field
+    thresholds = []
+    for point, size in refined_points:
+        dist = field.add("Distance")
+        field.setNumbers(dist, "PointsList", [point])
+        th = field.add("Threshold")
+        field.setNumber(th, "InField", dist)
+        field.setNumber(th, "SizeMin", size)
+        field.setNumber(th, "SizeMax", bulk_size)
+        field.setNumber(th, "DistMin", REFINED_RADIUS)
+        field.setNumber(th, "DistMax", REFINED_RADIUS + max(bulk_size - size, 0.0) / SIZE_GROWTH)
+        thresholds.append(th)
+    smallest = field.add("Min")
+    field.setNumbers(smallest, "FieldsList", thresholds)
+    field.setAsBackgroundMesh(smallest)

@@ -1,0 +1,134 @@
+"""The cell: a half-disk in the r-z plane resting in the pipette mouth (spec §2).
+
+All lengths are in units of the pipette inner radius Rp. The pipette wall occupies
+1 <= r <= Ro, z >= 0, with its inner mouth edge rounded by a fillet of radius rf centred at
+(1 + rf, rf). The sphere of radius Rc is centred on the axis and touches the fillet.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from mpi4py import MPI
+
+import dolfinx_solver  # noqa: F401
+import dolfinx
+
+from meshes._gmsh import Element, generate_and_convert, gmsh_model, grade_sizes, set_element_options
+
+
+class Tags(IntEnum):
+    """Facet and cell markers of the cell mesh."""
+
+    CELL = 1
+    AXIS = 1
+    CONTACT_SURFACE = 2  # the part of the surface that can reach the pipette
+    FREE_SURFACE = 3  # the rest: always bath-side, never in contact
+
+
+@dataclass(frozen=True)
+class CellPlacement:
+    """Where the undeformed sphere sits relative to the pipette."""
+
+    cell_radius: float
+    corner_radius: float
+    centre_z: float  # sphere centre on the axis (below the mouth plane)
+    touch_point: tuple[float, float]  # where the sphere touches the fillet
+
+    @property
+    def fillet_centre(self) -> tuple[float, float]:
+        return (1.0 + self.corner_radius, self.corner_radius)
+
+    @property
+    def touch_polar_angle(self) -> float:
+        """Polar angle of the touch point seen from the sphere centre, from +z (radians)."""
+        r, z = self.touch_point
+        return math.atan2(r, z - self.centre_z)
+
+    @property
+    def tip(self) -> tuple[float, float]:
+        """The aspirated tip: the top of the sphere on the axis."""
+        return (0.0, self.centre_z + self.cell_radius)
+
+
+def place_cell(cell_radius: float, corner_radius: float) -> CellPlacement:
+    """Centre the sphere on the axis so that it touches the fillet (distance Rc + rf)."""
+    if cell_radius <= 1.0:
+        raise ValueError(f"cell radius {cell_radius} must exceed the pipette radius 1")
+    xf, zf = 1.0 + corner_radius, corner_radius
+    centre_z = zf - math.sqrt((cell_radius + corner_radius) ** 2 - xf**2)
+    d = math.hypot(xf, zf - centre_z)
+    touch = (cell_radius * xf / d, centre_z + cell_radius * (zf - centre_z) / d)
+    return CellPlacement(cell_radius, corner_radius, centre_z, touch)
+
+
+@dataclass(frozen=True)
+class CellMesh:
+    mesh: dolfinx.mesh.Mesh
+    facet_tags: dolfinx.mesh.MeshTags
+    placement: CellPlacement
+    contact_arc_end: float  # polar angle where the contact-candidate surface ends (radians)
+
+
+def cell_in_pipette(
+    cell_radius: float,
+    corner_radius: float,
+    *,
+    mouth_size: float = 0.05,
+    bulk_size: float = 0.5,
+    tongue_size: float | None = None,
+    contact_margin: float = 2.0,
+    element: Element = "quadrilateral",
+    comm: MPI.Comm = MPI.COMM_WORLD,
+) -> CellMesh:
+    """Quadratic mesh of the half-disk r >= 0 of the sphere, graded toward the pipette mouth.
+
+    mouth_size: element size at the touch point; tongue_size: near the tip (default 2x mouth);
+    bulk_size: far away. contact_margin: arc length beyond the touch point (in Rp) still tagged
+    as able to reach the pipette; everything from the tip to there is CONTACT_SURFACE.
+    """
+    place = place_cell(cell_radius, corner_radius)
+    tongue_size = 2.0 * mouth_size if tongue_size is None else tongue_size
+    alpha_end = min(place.touch_polar_angle + contact_margin / cell_radius, math.radians(170.0))
+    with gmsh_model("cell", comm) as model:
+        if model is not None:
+            touch, top = _build_cell_geometry(model, place, alpha_end)
+            grade_sizes(model, [(touch, mouth_size), (top, tongue_size)], bulk_size)
+            set_element_options(element)
+        data = generate_and_convert(model, comm)
+    return CellMesh(data.mesh, data.facet_tags, place, alpha_end)
+
+
+def _build_cell_geometry(model, place: CellPlacement, alpha_end: float) -> tuple[int, int]:
+    """Half-disk with the surface split at the touch point and at alpha_end; returns the
+    gmsh point tags of the touch point and the tip."""
+    geo = model.geo
+    rc, zc = place.cell_radius, place.centre_z
+    centre = geo.addPoint(0.0, zc, 0.0)
+    top = geo.addPoint(0.0, zc + rc, 0.0)
+    bottom = geo.addPoint(0.0, zc - rc, 0.0)
+    touch = geo.addPoint(*place.touch_point, 0.0)
+    split = geo.addPoint(rc * math.sin(alpha_end), zc + rc * math.cos(alpha_end), 0.0)
+    contact_arcs = [geo.addCircleArc(top, centre, touch), geo.addCircleArc(touch, centre, split)]
+    free_arc = geo.addCircleArc(split, centre, bottom)
+    axis = geo.addLine(bottom, top)
+    surface = geo.addPlaneSurface([geo.addCurveLoop([*contact_arcs, free_arc, axis])])
+    geo.synchronize()
+    model.addPhysicalGroup(2, [surface], Tags.CELL, name="cell")
+    model.addPhysicalGroup(1, [axis], Tags.AXIS, name="axis")
+    model.addPhysicalGroup(1, contact_arcs, Tags.CONTACT_SURFACE, name="contact_surface")
+    model.addPhysicalGroup(1, [free_arc], Tags.FREE_SURFACE, name="free_surface")
+    return touch, top
+
+
+def surface_points(cell_mesh: CellMesh) -> np.ndarray:
+    """Reference coordinates of the owned mesh nodes on the outer surface (for checks)."""
+    mesh = cell_mesh.mesh
+    facets = np.concatenate(
+        [cell_mesh.facet_tags.find(t) for t in (Tags.CONTACT_SURFACE, Tags.FREE_SURFACE)]
+    )
+    nodes = dolfinx.mesh.entities_to_geometry(mesh, mesh.topology.dim - 1, facets)
+    return mesh.geometry.x[np.unique(nodes.ravel()), :2]

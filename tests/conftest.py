@@ -1,0 +1,31 @@
+"""Shared fixtures: scenes as plain dicts (mutated per test), built through the real parser."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+import dolfinx_solver  # noqa: F401
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+
+
+@pytest.fixture
+def elastic_config() -> dict:
+    return copy.deepcopy(yaml.safe_load((EXAMPLES / "elastic.yaml").read_text()))
+
+
+def scene_dict(**sections) -> dict:
+    """The elastic example with whole sections or dotted keys replaced."""
+    data = yaml.safe_load((EXAMPLES / "elastic.yaml").read_text())
+    for key, value in sections.items():
+        *parents, leaf = key.split("__")
+        target = data
+        for p in parents:
+            target = target.setdefault(p, {})
+        target[leaf] = value
+    return data

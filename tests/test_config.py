@@ -1,0 +1,71 @@
+"""Scene validation: good configs parse; bad ones give one line naming key, value and fix."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from aspiration.cli import EXIT_BAD_INPUT, main
+from aspiration.config import ConfigError, parse_scene
+from conftest import EXAMPLES, scene_dict
+
+
+def test_example_parses_with_defaults():
+    scene = parse_scene(yaml.safe_load((EXAMPLES / "elastic.yaml").read_text()))
+    assert scene.material.shear_modulus_Pa == pytest.approx(480 / 2.8)
+    assert scene.pipette.inner_radius_um == 2.5
+    assert scene.mesh.quadrature_degree == 4
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"material__poisons_ratio": 0.3}, "material.poisons_ratio: unknown key (did you mean 'poissons_ratio'?)"),
+        ({"material__poissons_ratio": 0.7}, "material.poissons_ratio = 0.7: must be <= 0.5"),
+        ({"cell__diameter_um": 4.0}, "cell.diameter_um = 4 must exceed pipette.inner_diameter_um = 5"),
+        ({"material__youngs_modulus_Pa": "soft"}, "material.youngs_modulus_Pa = 'soft': must be a number"),
+        ({"loading__pressures_Pa": [50, 5]}, "pressures_Pa[1] = 5 is below tare_pressure_Pa = 10"),
+        ({"pipette__corner_radius_um": 2.0}, "must be smaller than wall_thickness_um"),
+        ({"mesh__element": "hexahedron"}, "mesh.element = 'hexahedron': must be one of"),
+        ({"material__model": "viscoelastic"}, "not available yet"),
+    ],
+)
+def test_bad_scene_is_one_clear_line(change, expected):
+    with pytest.raises(ConfigError) as info:
+        parse_scene(scene_dict(**change))
+    message = str(info.value)
+    assert "\n" not in message
+    assert expected in message
+
+
+def test_missing_key_is_named():
+    data = scene_dict()
+    del data["material"]["youngs_modulus_Pa"]
+    with pytest.raises(ConfigError, match=r"^material.youngs_modulus_Pa: required key is missing$"):
+        parse_scene(data)
+
+
+@pytest.mark.parametrize("bad", ["unknown", "nu", "small_cell", "string"])
+def test_cli_rejects_bad_config_with_exit_2(tmp_path, capsys, bad):
+    changes = {
+        "unknown": {"cell__radius_um": 3.0},
+        "nu": {"material__poissons_ratio": 0.7},
+        "small_cell": {"cell__diameter_um": 4.0},
+        "string": {"pipette__inner_diameter_um": "five"},
+    }[bad]
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(scene_dict(**changes)))
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("aspirate: error: ")
+    assert not (tmp_path / "out").exists()
+
+
+def test_check_accepts_example(capsys):
+    assert main(["check", str(EXAMPLES / "elastic.yaml")]) == 0
+    assert "ok" in capsys.readouterr().out
+
+
+def test_unavailable_commands_say_so(capsys):
+    assert main(["fit", "x.yaml"]) != 0
+    assert "not implemented in this version" in capsys.readouterr().err
