@@ -8,12 +8,13 @@ from the last. The tare state that results defines L = 0.
 
 Loading. The suction dp is continued toward each requested pressure by `StepController`.
 The contact multiplier is updated after every accepted state (augmented Lagrangian along the
-continuation, see forms.contact). Every converged state is checked and, if needed, re-solved
-before it is accepted:
+continuation, see forms.contact), so the penalty only carries the change of contact pressure
+over one step. Every converged state is checked before it is accepted:
 - the seal band must lie inside the contact arc (see forms.pressure_load); the seal follows the
-  contact-pressure centroid;
-- the penetration must stay below its tolerance; if not, the penalty is raised and the state
-  re-solved.
+  contact-pressure centroid, and the state is re-solved if the band it used was outside;
+- the penetration must stay below its tolerance; a step that exceeds it was too large for the
+  lagged multiplier and is rejected like a Newton failure (the controller cuts it back).
+At the tare, where there is no step to cut, the multiplier is instead iterated (Uzawa).
 """
 
 from __future__ import annotations
@@ -28,15 +29,14 @@ import numpy as np
 from aspiration.config import Scene
 from aspiration.newton import NewtonReport, NewtonSolver
 from aspiration.problem import AspirationProblem
-from aspiration.quantities import ContactState, MaxStretch, TipDisplacement, VolumeChange
+from aspiration.quantities import ContactState, MaxStretch, SurfaceProjection, TipDisplacement, VolumeChange
 from aspiration.scales import Scales
 from aspiration.stepping import StepController, StepTooSmall
 
 log = logging.getLogger("aspiration")
 
-PENALTY_RAISE = 3.0
-MAX_PENALTY_RAISES = 3
 MAX_SEAL_RESOLVES = 3
+MAX_TARE_UZAWA = 8
 
 
 class RunFailed(RuntimeError):
@@ -75,54 +75,64 @@ class Equilibrium:
         self.volume = VolumeChange(problem)
         self.stretch = MaxStretch(problem)
         self.max_penetration = scene.solver.contact.max_penetration_over_Rp
+        # lambda <- P2-trace L2 projection of the contact pressure: a mortar-consistent update
+        # that sees the pressure at the Gauss points, not only at the nodes
+        self._update_multiplier = SurfaceProjection(
+            problem.multiplier, problem.contact.pressure(problem.current_position), problem.geometry
+        )
 
-    def solve(self, solver: NewtonSolver | None = None) -> tuple[bool, list[NewtonReport]]:
-        """Newton, then the seal and penetration checks; False leaves the start state intact."""
+    def solve(self, solver: NewtonSolver | None = None, *, seating: bool = False) -> tuple[bool, list[NewtonReport]]:
+        """Newton, then the seal and penetration checks; False leaves the start state intact.
+
+        While seating, the cell may not touch yet and the soft penalty may sink in."""
         solver = solver or self.loading
         start = self.problem.w.x.array.copy()
         knobs = self.problem.knobs
-        saved = (float(knobs.seal_angle.value), float(knobs.penalty.value))
+        saved_seal = float(knobs.seal_angle.value)
         reports: list[NewtonReport] = []
-        for _ in range(MAX_SEAL_RESOLVES + MAX_PENALTY_RAISES + 1):
+        for _ in range(MAX_SEAL_RESOLVES + 1):
             report = solver.solve()
             reports.append(report)
             if not report.converged:
                 break
             self.contact.update()
-            if self._seal_needs_resolve() or self._penalty_needs_raise():
+            if self._seal_needs_resolve(seating):
+                log.debug("re-solving with the seal at %.2f deg", math.degrees(float(knobs.seal_angle.value)))
                 continue
-            return True, reports
+            if seating or self.penetration_ok():
+                return True, reports
+            log.debug("penetration %.2e Rp is above the tolerance: step rejected", self.contact.max_penetration())
+            break
         self.problem.w.x.array[:] = start
         self.problem.w.x.scatter_forward()
-        knobs.seal_angle.value, knobs.penalty.value = saved
+        knobs.seal_angle.value = saved_seal
         return False, reports
 
-    def _seal_needs_resolve(self) -> bool:
-        """Move the seal to the contact centroid; re-solve if its band left the contact arc."""
+    def _seal_needs_resolve(self, seating: bool) -> bool:
+        """Move the seal toward the contact centroid, keeping its band inside the contact arc;
+        re-solve if the band used for this solve was not inside the arc."""
         arc = self.contact.arc()
         if arc is None:
+            if seating:
+                return False
             raise RunFailed("the cell lost contact with the pipette (no contact pressure anywhere)")
         first, centroid, last = arc
         knobs = self.problem.knobs
         used, half = float(knobs.seal_angle.value), float(knobs.seal_half_width.value)
-        knobs.seal_angle.value = centroid
+        if last - first >= 2 * half:
+            new = min(max(centroid, first + half), last - half)
+        else:  # the arc is narrower than the band: centre it, nothing better exists
+            new = 0.5 * (first + last)
+        knobs.seal_angle.value = new
         inside = first <= used - half and used + half <= last
-        if not inside and last - first < 2 * half:
-            log.debug("contact arc %.1f deg is narrower than the seal band", math.degrees(last - first))
-            return False  # cannot fit: the centroid is the best seal there is
-        return not inside
+        return not inside and abs(new - used) > 1e-3 * half
 
-    def _penalty_needs_raise(self) -> bool:
-        if self.contact.max_penetration() <= self.max_penetration:
-            return False
-        knobs = self.problem.knobs
-        knobs.penalty.value = float(knobs.penalty.value) * PENALTY_RAISE
-        log.info("penetration above %.1e Rp: penalty raised to %.3g G/Rp", self.max_penetration, float(knobs.penalty.value))
-        return True
+    def penetration_ok(self) -> bool:
+        return self.contact.max_penetration() <= self.max_penetration
 
     def accept(self) -> None:
         """Augmented-Lagrangian update after an accepted state: lambda <- contact pressure."""
-        self.problem.multiplier.interpolate(self.contact.pressure.function)
+        self._update_multiplier()
 
     def seal_radius(self) -> float:
         """Radius of the seal point on the fillet."""
@@ -175,16 +185,27 @@ class AspirationRun:
         reports: list[NewtonReport] = []
         for k in cfg.spring_E_per_Rp:
             knobs.spring.value = sc.from_E(k)
-            ok, rs = self.eq.solve(self.eq.seating)
+            ok, rs = self.eq.solve(self.eq.seating, seating=True)
             reports += rs
             if not ok:
                 raise RunFailed(f"seating failed with the axial spring at {k:g} E/Rp ({rs[-1].reason})")
         for penalty in _geometric_ladder(float(knobs.penalty.value), working_penalty):
             knobs.penalty.value = penalty
-            ok, rs = self.eq.solve(self.eq.loading)  # the loading residual has no spring
+            ok, rs = self.eq.solve(self.eq.loading, seating=True)
             reports += rs
             if not ok:
                 raise RunFailed(f"seating failed without the spring at penalty {sc.to_over_E(penalty):.3g} E/Rp")
+        for _ in range(MAX_TARE_UZAWA):
+            if self.eq.penetration_ok():
+                break
+            self.eq.accept()  # Uzawa: the multiplier takes the contact pressure, then re-solve
+            ok, rs = self.eq.solve(self.eq.loading, seating=True)
+            reports += rs
+            if not ok:
+                raise RunFailed(f"the tare state did not converge while reducing penetration ({rs[-1].reason})")
+        if not self.eq.penetration_ok():
+            raise RunFailed(f"penetration {self.eq.contact.max_penetration():.2e} Rp at the tare exceeds the tolerance: "
+                            "raise solver.contact.penalty_E_per_Rp or refine the mouth")
         self.tare_tip = self.eq.tip()
         return self._record(reports, requested=True)
 

@@ -8,23 +8,23 @@ array contributes the neutral element.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
+import basix
 import numpy as np
 import ufl
 from mpi4py import MPI
 
 import dolfinx_solver  # noqa: F401
 from dolfinx import fem
+import dolfinx.fem.petsc
+from petsc4py import PETSc
 
+from aspiration.geometry import SURFACE_QUADRATURE_DEGREE
 from aspiration.problem import AspirationProblem
 from forms.kinematics import radius
 from meshes import Tags
-
-
-def _owned(space: fem.FunctionSpace, dofs: np.ndarray) -> np.ndarray:
-    return dofs[dofs < space.dofmap.index_map.size_local]
 
 
 def global_max(comm: MPI.Comm, values: np.ndarray) -> float:
@@ -52,15 +52,6 @@ class NodalField:
         return self.function
 
 
-class SurfaceNodes:
-    """Owned dofs of the contact-candidate surface in the scalar quadratic space."""
-
-    def __init__(self, problem: AspirationProblem, space: fem.FunctionSpace):
-        facets = problem.geometry.facet_tags.find(int(Tags.CONTACT_SURFACE))
-        dim = problem.geometry.mesh.topology.dim - 1
-        self.dofs = _owned(space, fem.locate_dofs_topological(space, dim, facets))
-
-
 @dataclass
 class TipDisplacement:
     """u_z of the aspirated tip (the top of the sphere on the axis)."""
@@ -86,40 +77,94 @@ class TipDisplacement:
         return comm.allreduce(float(local[0]) if local.size else 0.0)
 
 
-@dataclass
 class ContactState:
-    """Contact pressure, penetration and the contact arc on the candidate surface."""
+    """Contact on the candidate surface, sampled where the contact force is integrated.
 
-    problem: AspirationProblem
-    pressure: NodalField = field(init=False)
-    penetration: NodalField = field(init=False)
-    angle: NodalField = field(init=False)
+    Penetration, contact pressure and seal angle are evaluated at the Gauss points of the
+    contact facets (a coarse facet can touch the fillet between its nodes). The nodal
+    `pressure_expression` is what the writer stores.
+    """
 
-    def __post_init__(self):
-        x = self.problem.current_position
-        self.pressure = NodalField.of(self.problem.contact.pressure(x), self.problem, "contact_pressure")
-        self.penetration = NodalField.of(self.problem.contact.penetration(x), self.problem, "penetration")
-        self.angle = NodalField.of(self.problem.seal.angle_of(x), self.problem, "seal_angle")
-        self._nodes = SurfaceNodes(self.problem, self.pressure.function.function_space).dofs
-        self._comm = self.problem.geometry.mesh.comm
+    def __init__(self, problem: AspirationProblem):
+        geometry = problem.geometry
+        mesh = geometry.mesh
+        x = problem.current_position
+        contact = problem.contact
+        nodal = problem.multiplier.function_space.element.interpolation_points
+        self.pressure_expression = fem.Expression(contact.pressure(x), nodal)
+        tdim = mesh.topology.dim
+        mesh.topology.create_connectivity(tdim - 1, tdim)
+        mesh.topology.create_connectivity(tdim, tdim - 1)
+        facets = geometry.facet_tags.find(int(Tags.CONTACT_SURFACE))
+        pairs = fem.compute_integration_domains(fem.IntegralType.exterior_facet, mesh.topology, facets)
+        self._entities = np.asarray(pairs, dtype=np.int32).reshape(-1, 2)
+        facet_cell = basix.cell.subentity_types(mesh.basix_cell())[tdim - 1][0]
+        points, _ = basix.make_quadrature(facet_cell, SURFACE_QUADRATURE_DEGREE)
+        sampled = ufl.as_vector([contact.pressure(x), contact.penetration(x), problem.seal.angle_of(x)])
+        self._expression = fem.Expression(sampled, points)
+        self._mesh = mesh
+        self._values = np.zeros((0, 3))
 
     def update(self) -> None:
-        for f in (self.pressure, self.penetration, self.angle):
-            f.update()
+        """Sample the current state (call after every solve)."""
+        if self._entities.size:
+            self._values = self._expression.eval(self._mesh, self._entities).reshape(-1, 3)
 
     def max_penetration(self) -> float:
-        return global_max(self._comm, self.penetration.function.x.array[self._nodes])
+        return global_max(self._mesh.comm, self._values[:, 1])
 
     def arc(self) -> tuple[float, float, float] | None:
-        """(first, centroid, last) seal-angle of the nodes in contact, or None without contact."""
-        t = self.pressure.function.x.array[self._nodes]
-        a = self.angle.function.x.array[self._nodes]
-        touching = t > 0
-        total = self._comm.allreduce(float(t.sum()))
+        """(first, centroid, last) seal angle of the points in contact, or None without contact."""
+        comm = self._mesh.comm
+        t, a = self._values[:, 0], self._values[:, 2]
+        total = comm.allreduce(float(t.sum()))
         if total <= 0:
             return None
-        centroid = self._comm.allreduce(float((t * a).sum())) / total
-        return global_min(self._comm, a[touching]), centroid, global_max(self._comm, a[touching])
+        touching = t > 0
+        centroid = comm.allreduce(float((t * a).sum())) / total
+        return global_min(comm, a[touching]), centroid, global_max(comm, a[touching])
+
+
+class SurfaceProjection:
+    """L2 projection onto the quadratic trace space of the contact surface.
+
+    M lambda = int t mu R ds over the contact facets, with identity rows for every dof off that
+    surface (kept at zero). M lives on the reference surface, so it is factorised once; the
+    projection solves into `target` (which the source expression may itself contain).
+    """
+
+    def __init__(self, target: fem.Function, source, geometry):
+        space = target.function_space
+        R = radius(ufl.SpatialCoordinate(geometry.mesh))
+        lam, mu = ufl.TrialFunction(space), ufl.TestFunction(space)
+        tdim = geometry.mesh.topology.dim
+        on_surface = fem.locate_dofs_topological(space, tdim - 1, geometry.facet_tags.find(int(Tags.CONTACT_SURFACE)))
+        off = np.setdiff1d(np.arange(space.dofmap.index_map.size_local + space.dofmap.index_map.num_ghosts, dtype=np.int32), on_surface)
+        self._bcs = [fem.dirichletbc(0.0, off, space)]
+        # the zero volume term only puts every diagonal into the sparsity pattern
+        mass = fem.form(lam * mu * R * geometry.ds_contact + fem.Constant(geometry.mesh, 0.0) * lam * mu * geometry.dx)
+        self._rhs = fem.form(source * mu * R * geometry.ds_contact)
+        self._A = fem.petsc.assemble_matrix(mass, bcs=self._bcs, diag=1.0)
+        self._A.assemble()
+        self._b = fem.petsc.create_vector(space)
+        self._ksp = PETSc.KSP().create(geometry.mesh.comm)
+        self._ksp.setOperators(self._A)
+        self._ksp.setType("preonly")
+        pc = self._ksp.getPC()
+        pc.setType("lu")
+        pc.setFactorSolverType("mumps")
+        self._target = target
+        self._mass = mass
+
+    def __call__(self) -> None:
+        with self._b.localForm() as local:
+            local.set(0.0)
+        fem.petsc.assemble_vector(self._b, self._rhs)
+        fem.petsc.apply_lifting(self._b, [self._mass], bcs=[self._bcs])
+        self._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem.petsc.set_bc(self._b, self._bcs)
+        self._ksp.solve(self._b, self._target.x.petsc_vec)  # b was assembled first: safe in place
+        self._target.x.scatter_forward()
 
 
 @dataclass

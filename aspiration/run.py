@@ -51,7 +51,7 @@ def output_fields(problem: AspirationProblem, eq: Equilibrium, scales: Scales) -
     return [
         OutputField(named(space((2,)), "displacement_um"), problem.w.sub(0), scales.length_um),
         OutputField(named(space(), "pressure_Pa"), problem.w.sub(1), scales.stress_Pa),
-        OutputField(named(space(), "contact_pressure_Pa"), eq.contact.pressure.expression, scales.stress_Pa),
+        OutputField(named(space(), "contact_pressure_Pa"), eq.contact.pressure_expression, scales.stress_Pa),
         OutputField(named(stress_space, "cauchy_stress_Pa"), stress, scales.stress_Pa),
     ]
 

@@ -9,9 +9,9 @@ continuous normal across the zone boundaries, and the exact depth for shallow pe
 
 The contact pressure per reference area is t_N = ramp(lambda + eps d): d = -g the penetration,
 eps the penalty stiffness and lambda a multiplier field (augmented Lagrangian). The driver
-updates lambda <- ramp(lambda + eps d) after each accepted state, so along a continuation the
-penalty only carries the change of contact pressure over one step and the penetration stays
-far below t_N / eps. With lambda = 0 this is a plain penalty. ramp is max(s, 0) made C1 by a
+updates lambda <- ramp(lambda + eps d) (projected on the surface) after each accepted state,
+so along a continuation the penalty only carries the change of contact pressure over one step
+and the penetration stays far below t_N / eps. With lambda = 0 this is a plain penalty. ramp is max(s, 0) made C1 by a
 cubic onset over a band s_b: zero for s <= 0 (no force at zero gap out of contact), exactly s
 beyond the band (so the Uzawa fixed point has no smoothing bias). The residual derives from the
 potential Ramp(lambda + eps d) / eps with Ramp' = ramp, so the contact tangent is symmetric and

@@ -1,0 +1,76 @@
+"""Serial and parallel agree. The `mpi` tests also run under `mpirun -n 2 pytest -m mpi`."""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import ufl
+import yaml
+from mpi4py import MPI
+
+import dolfinx_solver  # noqa: F401
+from dolfinx import fem
+
+from aspiration.config import parse_scene
+from aspiration.driver import AspirationRun, Equilibrium
+from aspiration.geometry import build_geometry
+from aspiration.problem import build_problem
+from aspiration.quantities import TipDisplacement
+from conftest import scene_dict
+
+COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "loading__pressures_Pa": [60.0, 120.0]}
+
+
+def _solve(comm: MPI.Comm) -> list[float]:
+    scene = parse_scene(scene_dict(**COARSE))
+    problem = build_problem(scene, build_geometry(scene, comm))
+    run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
+    run.seat()
+    run.load()
+    return [s.length for s in run.states if s.requested]
+
+
+@pytest.mark.mpi
+def test_half_disk_volume_and_tip_are_global():
+    scene = parse_scene(scene_dict(**COARSE))
+    geometry = build_geometry(scene, MPI.COMM_WORLD)
+    rc = geometry.placement.cell_radius
+    R = ufl.SpatialCoordinate(geometry.mesh)[0]
+    local = fem.assemble_scalar(fem.form(R * geometry.dx))
+    # int r dr dz over the half-disk = V / (2 pi); quadratic geometry makes it close
+    assert MPI.COMM_WORLD.allreduce(local) == pytest.approx(2 * rc**3 / 3, rel=1e-4)
+    problem = build_problem(scene, geometry)
+    assert TipDisplacement(problem)() == 0.0  # exactly one owner of the tip dof, else it raises
+
+
+@pytest.mark.mpi
+def test_distributed_solve_matches_each_ranks_serial_solve():
+    parallel = _solve(MPI.COMM_WORLD)
+    serial = _solve(MPI.COMM_SELF)
+    assert parallel == pytest.approx(serial, rel=1e-8, abs=1e-12)
+
+
+def test_mpirun_cli_matches_serial_cli(tmp_path):
+    mpirun = Path(sys.executable).with_name("mpirun")
+    if not mpirun.exists():
+        mpirun = shutil.which("mpirun")
+    if mpirun is None:
+        pytest.skip("no mpirun next to the interpreter")
+    config = tmp_path / "scene.yaml"
+    config.write_text(yaml.safe_dump(scene_dict(**COARSE)))
+    aspirate = [sys.executable, "-m", "aspiration", "-q", "run", str(config), "--out"]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    subprocess.run([*aspirate, str(tmp_path / "np1")], check=True, env=env, timeout=600)
+    subprocess.run([str(mpirun), "-n", "2", *aspirate, str(tmp_path / "np2")], check=True, env=env, timeout=600)
+
+    def lengths(name):
+        rows = csv.DictReader((tmp_path / name / "aspiration.csv").open())
+        return [float(r["length_over_Rp"]) for r in rows if r["requested"] == "1"]
+
+    assert lengths("np2") == pytest.approx(lengths("np1"), rel=1e-8, abs=1e-12)
