@@ -14,11 +14,15 @@ from meshes._gmsh import Element, generate_and_convert, gmsh_model, set_element_
 
 
 class ShellTags(IntEnum):
-    SHELL = 1
+    """Facet markers; the shell's cells are marked SHELL_CELLS (another dimension)."""
+
     INNER = 1
     OUTER = 2
     AXIS = 3  # r = 0: u_r = 0
     EQUATOR = 4  # z = 0: u_z = 0 by mirror symmetry
+
+
+SHELL_CELLS = 1
 
 
 @dataclass(frozen=True)
@@ -50,7 +54,7 @@ def thick_shell(
             inner = geo.addCircleArc(pts[3], o, pts[0])
             surface = geo.addPlaneSurface([geo.addCurveLoop([equator, outer, axis, inner])])
             geo.synchronize()
-            model.addPhysicalGroup(2, [surface], ShellTags.SHELL)
+            model.addPhysicalGroup(2, [surface], SHELL_CELLS)
             for curve, tag in ((inner, ShellTags.INNER), (outer, ShellTags.OUTER),
                                (axis, ShellTags.AXIS), (equator, ShellTags.EQUATOR)):
                 model.addPhysicalGroup(1, [curve], tag)
