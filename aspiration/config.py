@@ -101,6 +101,7 @@ class MeshSettings(Strict):
     bulk_size_over_Rp: Annotated[float, Field(gt=0)] = 0.5
     refinement: Annotated[int, Field(ge=0, le=5)] = 0
     quadrature_degree: Annotated[int, Field(ge=2, le=12)] = 4
+    mouth_band_over_Rp: Annotated[float, Field(gt=0)] = 1.0
     contact_margin_over_Rp: Annotated[float, Field(gt=0)] = 2.0
 
     def scaled(self, size: float) -> float:

@@ -29,7 +29,7 @@ import numpy as np
 from aspiration.config import Scene
 from aspiration.newton import NewtonReport, NewtonSolver
 from aspiration.problem import AspirationProblem
-from aspiration.quantities import ContactState, MaxStretch, SurfaceProjection, TipDisplacement, VolumeChange
+from aspiration.quantities import ContactState, MaxStretch, SurfaceAverage, TipDisplacement, VolumeChange
 from aspiration.scales import Scales
 from aspiration.stepping import StepController, StepTooSmall
 
@@ -75,9 +75,8 @@ class Equilibrium:
         self.volume = VolumeChange(problem)
         self.stretch = MaxStretch(problem)
         self.max_penetration = scene.solver.contact.max_penetration_over_Rp
-        # lambda <- P2-trace L2 projection of the contact pressure: a mortar-consistent update
-        # that sees the pressure at the Gauss points, not only at the nodes
-        self._update_multiplier = SurfaceProjection(
+        # lambda <- nodal averages of the contact pressure over the contact facets
+        self._update_multiplier = SurfaceAverage(
             problem.multiplier, problem.contact.pressure(problem.current_position), problem.geometry
         )
 

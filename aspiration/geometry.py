@@ -78,6 +78,7 @@ def build_geometry(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Geometry:
         mouth_size=m.scaled(m.mouth_size_over_Rp),
         tongue_size=m.scaled(tongue),
         bulk_size=m.scaled(m.bulk_size_over_Rp),
+        mouth_band=m.mouth_band_over_Rp,
         contact_margin=m.contact_margin_over_Rp,
         element=m.element,
         comm=comm,

@@ -17,9 +17,8 @@ import ufl
 from mpi4py import MPI
 
 import dolfinx_solver  # noqa: F401
+import dolfinx.la
 from dolfinx import fem
-import dolfinx.fem.petsc
-from petsc4py import PETSc
 
 from aspiration.geometry import SURFACE_QUADRATURE_DEGREE
 from aspiration.problem import AspirationProblem
@@ -125,46 +124,32 @@ class ContactState:
         return global_min(comm, a[touching]), centroid, global_max(comm, a[touching])
 
 
-class SurfaceProjection:
-    """L2 projection onto the quadratic trace space of the contact surface.
+class SurfaceAverage:
+    """Lumped L2 projection onto the quadratic trace space of the contact surface:
+    lambda_i = int t N_i R ds / int N_i R ds over the contact facets, zero elsewhere.
 
-    M lambda = int t mu R ds over the contact facets, with identity rows for every dof off that
-    surface (kept at zero). M lives on the reference surface, so it is factorised once; the
-    projection solves into `target` (which the source expression may itself contain).
+    Each nodal value is a positive-weight average of t over the node's facets, so it sees the
+    pressure at the Gauss points (unlike interpolation at the nodes) and, unlike the consistent
+    projection, it cannot overshoot or alternate in sign between neighbouring nodes.
     """
 
     def __init__(self, target: fem.Function, source, geometry):
         space = target.function_space
         R = radius(ufl.SpatialCoordinate(geometry.mesh))
-        lam, mu = ufl.TrialFunction(space), ufl.TestFunction(space)
-        tdim = geometry.mesh.topology.dim
-        on_surface = fem.locate_dofs_topological(space, tdim - 1, geometry.facet_tags.find(int(Tags.CONTACT_SURFACE)))
-        off = np.setdiff1d(np.arange(space.dofmap.index_map.size_local + space.dofmap.index_map.num_ghosts, dtype=np.int32), on_surface)
-        self._bcs = [fem.dirichletbc(0.0, off, space)]
-        # the zero volume term only puts every diagonal into the sparsity pattern
-        mass = fem.form(lam * mu * R * geometry.ds_contact + fem.Constant(geometry.mesh, 0.0) * lam * mu * geometry.dx)
-        self._rhs = fem.form(source * mu * R * geometry.ds_contact)
-        self._A = fem.petsc.assemble_matrix(mass, bcs=self._bcs, diag=1.0)
-        self._A.assemble()
-        self._b = fem.petsc.create_vector(space)
-        self._ksp = PETSc.KSP().create(geometry.mesh.comm)
-        self._ksp.setOperators(self._A)
-        self._ksp.setType("preonly")
-        pc = self._ksp.getPC()
-        pc.setType("lu")
-        pc.setFactorSolverType("mumps")
+        mu = ufl.TestFunction(space)
+        weights = fem.assemble_vector(fem.form(mu * R * geometry.ds_contact))
+        weights.scatter_reverse(dolfinx.la.InsertMode.add)
+        weights.scatter_forward()
+        self._inverse_weights = np.divide(1.0, weights.array, out=np.zeros_like(weights.array),
+                                          where=weights.array > 0)
+        self._moment = fem.form(source * mu * R * geometry.ds_contact)
         self._target = target
-        self._mass = mass
 
     def __call__(self) -> None:
-        with self._b.localForm() as local:
-            local.set(0.0)
-        fem.petsc.assemble_vector(self._b, self._rhs)
-        fem.petsc.apply_lifting(self._b, [self._mass], bcs=[self._bcs])
-        self._b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        fem.petsc.set_bc(self._b, self._bcs)
-        self._ksp.solve(self._b, self._target.x.petsc_vec)  # b was assembled first: safe in place
-        self._target.x.scatter_forward()
+        moment = fem.assemble_vector(self._moment)  # assembled before target is overwritten
+        moment.scatter_reverse(dolfinx.la.InsertMode.add)
+        moment.scatter_forward()
+        self._target.x.array[:] = moment.array * self._inverse_weights
 
 
 @dataclass

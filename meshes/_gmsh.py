@@ -68,13 +68,19 @@ SIZE_GROWTH = 0.3  # element size grows by this much per unit distance from a re
 REFINED_RADIUS = 0.25  # the smallest size holds within this distance of its point
 
 
-def grade_sizes(model: gmsh.model, refined_points: list[tuple[int, float]], bulk_size: float) -> None:
-    """Background size: bulk_size, reduced linearly toward each (point tag, size) pair."""
+def grade_sizes(model: gmsh.model, refined: list[tuple[int, int, float]], bulk_size: float) -> None:
+    """Background size: bulk_size, reduced linearly toward each refined entity.
+
+    refined: (dim, tag, size) with dim 0 (a point) or 1 (a curve); the size holds within
+    REFINED_RADIUS of the entity and grows by SIZE_GROWTH per unit distance beyond.
+    """
     field = model.mesh.field
     thresholds = []
-    for point, size in refined_points:
+    for dim, tag, size in refined:
         dist = field.add("Distance")
-        field.setNumbers(dist, "PointsList", [point])
+        field.setNumbers(dist, "PointsList" if dim == 0 else "CurvesList", [tag])
+        if dim == 1:
+            field.setNumber(dist, "Sampling", 200)
         th = field.add("Threshold")
         field.setNumber(th, "InField", dist)
         field.setNumber(th, "SizeMin", size)

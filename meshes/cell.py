@@ -21,12 +21,14 @@ from meshes._gmsh import Element, generate_and_convert, gmsh_model, grade_sizes,
 
 
 class Tags(IntEnum):
-    """Facet and cell markers of the cell mesh."""
+    """Facet markers of the cell mesh (its cells are marked CELL_MARKER, another dimension)."""
 
-    CELL = 1
     AXIS = 1
     CONTACT_SURFACE = 2  # the part of the surface that can reach the pipette
     FREE_SURFACE = 3  # the rest: always bath-side, never in contact
+
+
+CELL_MARKER = 1
 
 
 @dataclass(frozen=True)
@@ -80,55 +82,54 @@ def cell_in_pipette(
     mouth_size: float = 0.05,
     bulk_size: float = 0.5,
     tongue_size: float | None = None,
+    mouth_band: float = 1.0,
     contact_margin: float = 2.0,
     element: Element = "quadrilateral",
     comm: MPI.Comm = MPI.COMM_WORLD,
 ) -> CellMesh:
     """Quadratic mesh of the half-disk r >= 0 of the sphere, graded toward the pipette mouth.
 
-    mouth_size: element size at the touch point; tongue_size: near the tip (default 2x mouth);
-    bulk_size: far away. contact_margin: arc length beyond the touch point (in Rp) still tagged
-    as able to reach the pipette; everything from the tip to there is CONTACT_SURFACE.
+    mouth_size: element size along the surface from the touch point to mouth_band (arc length,
+    in Rp) beyond it on the bath side: the material that slides over the lip as the cell is
+    aspirated. tongue_size: near the tip (default 2x mouth); bulk_size: far away.
+    contact_margin: arc length beyond the touch point still tagged as able to reach the
+    pipette; everything from the tip to there is CONTACT_SURFACE.
     """
     place = place_cell(cell_radius, corner_radius)
     tongue_size = 2.0 * mouth_size if tongue_size is None else tongue_size
     alpha_end = min(place.touch_polar_angle + contact_margin / cell_radius, math.radians(170.0))
+    alpha_band = min(place.touch_polar_angle + min(mouth_band, contact_margin) / cell_radius, alpha_end)
     with gmsh_model("cell", comm) as model:
         if model is not None:
-            touch, top = _build_cell_geometry(model, place, alpha_end)
-            grade_sizes(model, [(touch, mouth_size), (top, tongue_size)], bulk_size)
+            band, top = _build_cell_geometry(model, place, alpha_band, alpha_end)
+            grade_sizes(model, [(1, band, mouth_size), (0, top, tongue_size)], bulk_size)
             set_element_options(element)
         data = generate_and_convert(model, comm)
     return CellMesh(data.mesh, data.facet_tags, place, alpha_end)
 
 
-def _build_cell_geometry(model, place: CellPlacement, alpha_end: float) -> tuple[int, int]:
-    """Half-disk with the surface split at the touch point and at alpha_end; returns the
-    gmsh point tags of the touch point and the tip."""
+def _build_cell_geometry(model, place: CellPlacement, alpha_band: float, alpha_end: float) -> tuple[int, int]:
+    """Half-disk with the surface split at the touch point, at the end of the mouth band and
+    at alpha_end; returns the gmsh tags of the mouth-band curve and of the tip point."""
     geo = model.geo
     rc, zc = place.cell_radius, place.centre_z
+
+    def on_sphere(alpha):
+        return geo.addPoint(rc * math.sin(alpha), zc + rc * math.cos(alpha), 0.0)
+
     centre = geo.addPoint(0.0, zc, 0.0)
     top = geo.addPoint(0.0, zc + rc, 0.0)
     bottom = geo.addPoint(0.0, zc - rc, 0.0)
     touch = geo.addPoint(*place.touch_point, 0.0)
-    split = geo.addPoint(rc * math.sin(alpha_end), zc + rc * math.cos(alpha_end), 0.0)
-    contact_arcs = [geo.addCircleArc(top, centre, touch), geo.addCircleArc(touch, centre, split)]
+    band_end, split = on_sphere(alpha_band), on_sphere(alpha_end)
+    band = geo.addCircleArc(touch, centre, band_end)
+    contact_arcs = [geo.addCircleArc(top, centre, touch), band, geo.addCircleArc(band_end, centre, split)]
     free_arc = geo.addCircleArc(split, centre, bottom)
     axis = geo.addLine(bottom, top)
     surface = geo.addPlaneSurface([geo.addCurveLoop([*contact_arcs, free_arc, axis])])
     geo.synchronize()
-    model.addPhysicalGroup(2, [surface], Tags.CELL, name="cell")
+    model.addPhysicalGroup(2, [surface], CELL_MARKER, name="cell")
     model.addPhysicalGroup(1, [axis], Tags.AXIS, name="axis")
     model.addPhysicalGroup(1, contact_arcs, Tags.CONTACT_SURFACE, name="contact_surface")
     model.addPhysicalGroup(1, [free_arc], Tags.FREE_SURFACE, name="free_surface")
-    return touch, top
-
-
-def surface_points(cell_mesh: CellMesh) -> np.ndarray:
-    """Reference coordinates of the owned mesh nodes on the outer surface (for checks)."""
-    mesh = cell_mesh.mesh
-    facets = np.concatenate(
-        [cell_mesh.facet_tags.find(t) for t in (Tags.CONTACT_SURFACE, Tags.FREE_SURFACE)]
-    )
-    nodes = dolfinx.mesh.entities_to_geometry(mesh, mesh.topology.dim - 1, facets)
-    return mesh.geometry.x[np.unique(nodes.ravel()), :2]
+    return band, top
