@@ -128,8 +128,11 @@ class SteppingSettings(Strict):
 
 
 class ContactSettings(Strict):
-    """Penalty eps in units of E/Rp; the onset band in units of E (contact pressure)."""
+    """Penalty eps in units of E/Rp; the onset band in units of E (contact pressure).
+    augmented: update the contact multiplier after every accepted state (augmented Lagrangian
+    along the continuation); false gives a plain penalty."""
 
+    augmented: bool = True
     penalty_E_per_Rp: Positive = 1.0e3
     smoothing_band_E: Positive = 0.02
     max_penetration_over_Rp: Positive = 1.0e-3

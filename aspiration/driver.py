@@ -75,6 +75,7 @@ class Equilibrium:
         self.volume = VolumeChange(problem)
         self.stretch = MaxStretch(problem)
         self.max_penetration = scene.solver.contact.max_penetration_over_Rp
+        self.augmented = scene.solver.contact.augmented
         # lambda <- nodal averages of the contact pressure over the contact facets
         self._update_multiplier = SurfaceAverage(
             problem.multiplier, problem.contact.pressure(problem.current_position), problem.geometry
@@ -131,7 +132,8 @@ class Equilibrium:
 
     def accept(self) -> None:
         """Augmented-Lagrangian update after an accepted state: lambda <- contact pressure."""
-        self._update_multiplier()
+        if self.augmented:
+            self._update_multiplier()
 
     def seal_radius(self) -> float:
         """Radius of the seal point on the fillet."""

@@ -1,0 +1,63 @@
+"""Verification of the aspiration scene against closed forms and against itself under
+refinement (issue: elastic end to end). Each test asserts a number; docs/verification.md
+records what they produced."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from aspiration.config import parse_scene
+from aspiration.run import run_scene
+from conftest import scene_dict
+
+E = 480.0
+
+
+def lengths(tmp_path, **changes) -> tuple[np.ndarray, object]:
+    """L/Rp at the requested pressures (tare excluded) of the example modified by changes."""
+    changes.setdefault("output__fields", False)
+    result = run_scene(parse_scene(scene_dict(**changes)), tmp_path, MPI.COMM_WORLD)
+    assert result.status == "completed", result.message
+    return np.array([s.length for s in result.requested[1:]]), result
+
+
+def test_theret_limit_large_incompressible_cell(tmp_path):
+    """Dc/Dp = 8, nu = 0.5, tare 0.01 E: slope of L/Rp against dp/E over [0.1, 0.3] is
+    3 Phi / (2 pi) = 0.955-1.003 for Phi = 2.0-2.1 (S2) within [0.90, 1.10]."""
+    loads = np.array([0.05, 0.1, 0.15, 0.2, 0.25, 0.3])
+    L, _ = lengths(tmp_path, cell__diameter_um=40.0, material__poissons_ratio=0.5,
+                   loading__tare_pressure_Pa=0.01 * E, loading__pressures_Pa=list(loads * E))
+    fit = loads >= 0.1
+    slope, intercept = np.polyfit(loads[fit], L[fit], 1)
+    assert 0.90 <= slope <= 1.10
+    # below ~0.05 the cell is still seating on the rounded lip (Hertz-like): L/(dp/E) is higher
+    assert L[0] / loads[0] > slope
+
+
+def test_large_aspiration_beyond_dp_over_E_of_one(tmp_path):
+    """Dc/Dp = 2.74, nu = 0.4: continuation to dp/E = 1.0 converges with L/Rp above 1.3."""
+    L, result = lengths(tmp_path, loading__pressures_Pa=[0.25 * E, 0.5 * E, 0.75 * E, 1.0 * E])
+    assert L[-1] > 1.3
+    assert np.all(np.diff(L) > 0)
+    assert max(s.penetration for s in result.states) < 1e-3
+
+
+def test_seating_regularisation_vanishes_from_L(tmp_path):
+    """The spring and the soft penalty used for seating leave no trace: two different
+    seating ladders give the same L/Rp to 1e-4."""
+    common = {"mesh__mouth_size_over_Rp": 0.08, "loading__pressures_Pa": [100.0, 240.0]}
+    default, _ = lengths(tmp_path / "a", **common)
+    other, _ = lengths(tmp_path / "b", **common, solver__seating={"spring_E_per_Rp": [1.0, 1e-2, 1e-5],
+                                                                   "soft_penalty_E_per_Rp": 30.0})
+    assert np.max(np.abs(default - other)) < 1e-4
+
+
+@pytest.mark.parametrize("element", ["quadrilateral", "triangle"])
+def test_quadrature_degree_4_is_enough(tmp_path, element):
+    """The default quadrature degree 4 against degree 8 on the same mesh: L/Rp within 0.05%."""
+    common = {"mesh__element": element, "loading__pressures_Pa": [240.0]}
+    low, _ = lengths(tmp_path / "q4", **common)
+    high, _ = lengths(tmp_path / "q8", **common, mesh__quadrature_degree=8)
+    assert abs(low[0] - high[0]) < 5e-4 * high[0]
