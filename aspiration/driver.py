@@ -12,9 +12,9 @@ continuation, see forms.contact), so the penalty only carries the change of cont
 over one step. Every converged state is checked before it is accepted:
 - the seal band must lie inside the contact arc (see forms.pressure_load); the seal follows the
   contact-pressure centroid, and the state is re-solved if the band it used was outside;
-- the penetration must stay below its tolerance; a step that exceeds it was too large for the
-  lagged multiplier and is rejected like a Newton failure (the controller cuts it back).
-At the tare, where there is no step to cut, the multiplier is instead iterated (Uzawa).
+- the penetration must stay below its tolerance; if it does not, the multiplier catches up at
+  the same load (up to two Uzawa passes); a state still above it is accepted with a warning,
+  and its penetration is in the CSV.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from aspiration.stepping import StepController, StepTooSmall
 log = logging.getLogger("aspiration")
 
 MAX_SEAL_RESOLVES = 3
-MAX_TARE_UZAWA = 8
+MAX_UZAWA_PASSES = 2
 
 
 class RunFailed(RuntimeError):
@@ -86,11 +86,12 @@ class Equilibrium:
 
         While seating, the cell may not touch yet and the soft penalty may sink in."""
         solver = solver or self.loading
-        start = self.problem.w.x.array.copy()
+        start = (self.problem.w.x.array.copy(), self.problem.multiplier.x.array.copy())
         knobs = self.problem.knobs
         saved_seal = float(knobs.seal_angle.value)
         reports: list[NewtonReport] = []
-        for _ in range(MAX_SEAL_RESOLVES + 1):
+        uzawa_passes = 0
+        for _ in range(MAX_SEAL_RESOLVES + MAX_UZAWA_PASSES + 1):
             report = solver.solve()
             reports.append(report)
             if not report.converged:
@@ -101,9 +102,15 @@ class Equilibrium:
                 continue
             if seating or self.penetration_ok():
                 return True, reports
-            log.debug("penetration %.2e Rp is above the tolerance: step rejected", self.contact.max_penetration())
-            break
-        self.problem.w.x.array[:] = start
+            if self.augmented and uzawa_passes < MAX_UZAWA_PASSES:
+                uzawa_passes += 1  # let the multiplier catch up at this load, then re-solve
+                self.accept()
+                continue
+            log.warning("penetration %.2e Rp exceeds solver.contact.max_penetration_over_Rp = %.1e: accepted and "
+                        "flagged; refine the mouth or raise the penalty", self.contact.max_penetration(),
+                        self.max_penetration)
+            return True, reports
+        self.problem.w.x.array[:], self.problem.multiplier.x.array[:] = start
         self.problem.w.x.scatter_forward()
         knobs.seal_angle.value = saved_seal
         return False, reports
@@ -196,17 +203,10 @@ class AspirationRun:
             reports += rs
             if not ok:
                 raise RunFailed(f"seating failed without the spring at penalty {sc.to_over_E(penalty):.3g} E/Rp")
-        for _ in range(MAX_TARE_UZAWA):
-            if self.eq.penetration_ok():
-                break
-            self.eq.accept()  # Uzawa: the multiplier takes the contact pressure, then re-solve
-            ok, rs = self.eq.solve(self.eq.loading, seating=True)
-            reports += rs
-            if not ok:
-                raise RunFailed(f"the tare state did not converge while reducing penetration ({rs[-1].reason})")
-        if not self.eq.penetration_ok():
-            raise RunFailed(f"penetration {self.eq.contact.max_penetration():.2e} Rp at the tare exceeds the tolerance: "
-                            "raise solver.contact.penalty_E_per_Rp or refine the mouth")
+        ok, rs = self.eq.solve(self.eq.loading)  # the tare itself, with the penetration checks
+        reports += rs
+        if not ok:
+            raise RunFailed(f"the tare state did not converge at the working penalty ({rs[-1].reason})")
         self.tare_tip = self.eq.tip()
         return self._record(reports, requested=True)
 
