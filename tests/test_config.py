@@ -69,3 +69,22 @@ def test_check_accepts_example(capsys):
 def test_unavailable_commands_say_so(capsys):
     assert main(["fit", "x.yaml"]) != 0
     assert "not implemented in this version" in capsys.readouterr().err
+
+
+def test_installed_console_script(tmp_path):
+    """`aspirate` from pyproject's console script: exit 0 on a good scene, 2 and one line on a bad one."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("aspirate")
+    exe = exe if exe.exists() else shutil.which("aspirate")
+    assert exe, "the aspirate console script is not installed"
+    good = subprocess.run([str(exe), "check", str(EXAMPLES / "elastic.yaml")], capture_output=True, text=True)
+    assert good.returncode == 0, good.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(scene_dict(material__poissons_ratio=0.7)))
+    run = subprocess.run([str(exe), "run", str(bad)], capture_output=True, text=True)
+    assert run.returncode == EXIT_BAD_INPUT
+    assert run.stderr.strip().count("\n") == 0 and "poissons_ratio" in run.stderr
