@@ -65,8 +65,9 @@ def _run(scene, out: Path) -> int:
     result = run_scene(scene, out)
     if result.status != "completed":
         return _error(f"run failed: {result.message} (finished states are in {out})", EXIT_FAILED)
-    final = result.requested[-1]
-    _say(f"done: L/Rp = {final.length:.5f} at {scene.loading.pressures_Pa[-1]:g} Pa; results in {out}")
+    final = result.states[-1]
+    when = f"t = {final.time:g} s" if final.time is not None else f"{scene.loading.pressures_Pa[-1]:g} Pa"
+    _say(f"done: L/Rp = {final.length:.5f} at {when}; results in {out}")
     return EXIT_OK
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -74,22 +74,67 @@ class NeoHookeanMaterial(Strict):
         return self.youngs_modulus_Pa / (2 * (1 + self.poissons_ratio))
 
 
-Material = NeoHookeanMaterial
+class ViscoelasticMaterial(NeoHookeanMaterial):
+    """(S6)-(S7): the neo-Hookean solid plus one upper-convected Maxwell mode, Gv = beta G."""
+
+    model: Literal["viscoelastic"]
+    beta: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    relaxation_time_s: Positive
+
+
+Material = Annotated[NeoHookeanMaterial | ViscoelasticMaterial, Field(discriminator="model")]
+TIME_DEPENDENT_MODELS = ("viscoelastic",)
+
+
+class Ramp(Strict):
+    """Change the suction linearly to ramp_to_Pa (on top of the tare) over over_s (0: a step)."""
+
+    ramp_to_Pa: NonNegative
+    over_s: NonNegative
+
+
+class Hold(Strict):
+    hold_s: Positive
+
+
+def _segment_kind(value: Any) -> str | None:
+    if isinstance(value, dict):
+        return "ramp" if "ramp_to_Pa" in value else "hold" if "hold_s" in value else None
+    return "ramp" if isinstance(value, Ramp) else "hold" if isinstance(value, Hold) else None
+
+
+Segment = Annotated[
+    Annotated[Ramp, Tag("ramp")] | Annotated[Hold, Tag("hold")],
+    Discriminator(_segment_kind, custom_error_type="segment_kind",
+                  custom_error_message="each protocol entry is {ramp_to_Pa, over_s} or {hold_s}"),
+]
+# Union tags that pydantic puts into error locations; they are not keys a user wrote.
+_UNION_TAGS = {"neo-hookean", "viscoelastic", "ramp", "hold"}
 
 
 class Loading(Strict):
+    """Equilibria (`pressures_Pa`, total suction) or a time protocol (`protocol`, suction on
+    top of the tare; time 0 is the end of the tare)."""
+
     tare_pressure_Pa: Positive
-    pressures_Pa: Annotated[list[Positive], Field(min_length=1)]
+    pressures_Pa: Annotated[list[Positive], Field(min_length=1)] | None = None
+    protocol: Annotated[list[Segment], Field(min_length=1)] | None = None
 
     @model_validator(mode="after")
-    def _above_tare(self) -> Loading:
-        for i, p in enumerate(self.pressures_Pa):
+    def _one_kind(self) -> Loading:
+        if (self.pressures_Pa is None) == (self.protocol is None):
+            raise ValueError("give exactly one of loading.pressures_Pa (equilibria) or loading.protocol (in time)")
+        for i, p in enumerate(self.pressures_Pa or []):
             if p < self.tare_pressure_Pa:
                 raise ValueError(
                     f"pressures_Pa[{i}] = {p:g} is below tare_pressure_Pa = {self.tare_pressure_Pa:g}: "
                     "the tare holds the cell on the lip, so every pressure must be at least the tare"
                 )
         return self
+
+    @property
+    def duration_s(self) -> float:
+        return sum(seg.over_s if isinstance(seg, Ramp) else seg.hold_s for seg in self.protocol or [])
 
 
 class MeshSettings(Strict):
@@ -127,6 +172,17 @@ class SteppingSettings(Strict):
     cutback: Annotated[float, Field(gt=0, lt=1)] = 0.5
 
 
+class TimeSteppingSettings(Strict):
+    """Time steps of protocol runs, in units of the relaxation time; the step also follows the
+    Newton effort and a local error estimate of L (predictor against corrector)."""
+
+    initial_over_relaxation: Annotated[float, Field(gt=0)] = 0.01
+    min_over_relaxation: Annotated[float, Field(gt=0)] = 1e-7
+    max_over_relaxation: Annotated[float, Field(gt=0)] = 2.0
+    ramp_steps: Annotated[int, Field(ge=1)] = 4
+    length_tolerance_over_Rp: Positive = 2e-4
+
+
 class ContactSettings(Strict):
     """Penalty eps in units of E/Rp; the onset band in units of E (contact pressure).
     augmented: update the contact multiplier after every accepted state (augmented Lagrangian
@@ -154,6 +210,7 @@ class SolverSettings(Strict):
     linear_solver: Literal["mumps", "superlu_dist"] = "mumps"
     newton: NewtonSettings = NewtonSettings()
     stepping: SteppingSettings = SteppingSettings()
+    time_stepping: TimeSteppingSettings = TimeSteppingSettings()
     contact: ContactSettings = ContactSettings()
     seal: SealSettings = SealSettings()
     seating: SeatingSettings = SeatingSettings()
@@ -162,6 +219,7 @@ class SolverSettings(Strict):
 class OutputSettings(Strict):
     directory: str = "results"
     fields: bool = True
+    times_s: list[NonNegative] | None = Field(None, description="times guaranteed a row (protocol runs)")
 
 
 class Scene(Strict):
@@ -182,13 +240,26 @@ class Scene(Strict):
             )
         return self
 
+    @model_validator(mode="after")
+    def _loading_fits_model(self) -> Scene:
+        timed = self.material.model in TIME_DEPENDENT_MODELS
+        if timed and self.loading.protocol is None:
+            raise ValueError(f"loading.protocol is required for material.model = '{self.material.model}' "
+                             "(a time-dependent material needs a pressure history, not equilibria)")
+        if not timed and self.loading.protocol is not None:
+            raise ValueError("loading.protocol needs a time-dependent material (model: viscoelastic); "
+                             "for neo-hookean give loading.pressures_Pa")
+        for i, t in enumerate(self.output.times_s or []):
+            if t > self.loading.duration_s:
+                raise ValueError(f"output.times_s[{i}] = {t:g} is after the end of the protocol "
+                                 f"({self.loading.duration_s:g} s)")
+        return self
+
     @field_validator("material", mode="before")
     @classmethod
     def _known_model(cls, value: Any) -> Any:
-        if isinstance(value, dict) and value.get("model") in ("viscoelastic", "biphasic"):
-            raise ValueError(
-                f"model '{value['model']}' is not available yet in this version: use 'neo-hookean'"
-            )
+        if isinstance(value, dict) and value.get("model") == "biphasic":
+            raise ValueError("model 'biphasic' is not available yet in this version: use 'neo-hookean' or 'viscoelastic'")
         return value
 
 
@@ -226,7 +297,7 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
 
 def _describe(err: dict, data: dict) -> str:
     """One line: key path, offending value, and what is allowed."""
-    loc = [str(p) for p in err["loc"] if not str(p).startswith("function-")]
+    loc = [str(p) for p in err["loc"] if not str(p).startswith("function-") and str(p) not in _UNION_TAGS]
     key = _format_loc(loc)
     kind = err["type"]
     if kind == "extra_forbidden":
@@ -237,8 +308,14 @@ def _describe(err: dict, data: dict) -> str:
         message = str(err["msg"]).removeprefix("Value error, ")
         return f"{key}: {message}" if key else message
     value = err.get("input")
+    if kind == "union_tag_invalid":  # the tag is the offending key, not the whole mapping
+        key, value = f"{key}.{_union_key(err)}", err.get("ctx", {}).get("tag")
     shown = f"{value!r}" if not isinstance(value, dict) else "a mapping"
     return f"{key} = {shown}: {_explain(err)}"
+
+
+def _union_key(err: dict) -> str:
+    return str(err.get("ctx", {}).get("discriminator", "")).strip("'")
 
 
 def _format_loc(loc: list[str]) -> str:
@@ -263,19 +340,30 @@ def _explain(err: dict) -> str:
         return "must be a finite number"
     if kind == "too_short":
         return "must not be empty"
+    if kind == "union_tag_invalid":
+        return f"must be one of {ctx.get('expected_tags')}"
     return str(err["msg"])
 
 
 def _did_you_mean(loc: list[str]) -> str:
     """Suggest the closest allowed key at that level of the schema."""
-    model: Any = Scene
+    models: list[Any] = [Scene]
     for part in loc[:-1]:
-        field = getattr(model, "model_fields", {}).get(part)
-        if field is None:
+        fields = [m.model_fields[part] for m in models if part in getattr(m, "model_fields", {})]
+        if not fields:
             return ""
-        model = field.annotation
-    allowed = list(getattr(model, "model_fields", {}))
+        models = _models_in(fields[0].annotation)
+    allowed = sorted({name for m in models for name in getattr(m, "model_fields", {})})
     close = difflib.get_close_matches(loc[-1], allowed, n=1)
     if close:
         return f" (did you mean '{close[0]}'?)"
     return f" (allowed: {', '.join(allowed)})" if allowed else ""
+
+
+def _models_in(annotation: Any) -> list[Any]:
+    """The pydantic models an annotation can hold (through Annotated, unions and lists)."""
+    import typing
+
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for arg in typing.get_args(annotation) for m in _models_in(arg)]

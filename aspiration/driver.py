@@ -21,20 +21,21 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from aspiration.config import Scene
+from aspiration.config import Ramp, Scene
 from aspiration.newton import NewtonReport, NewtonSolver
 from aspiration.problem import AspirationProblem
 from aspiration.quantities import ContactState, MaxStretch, SurfaceAverage, TipDisplacement, VolumeChange
 from aspiration.scales import Scales
-from aspiration.stepping import StepController, StepTooSmall
+from aspiration.stepping import StepController, StepTooSmall, TimeController
 
 log = logging.getLogger("aspiration")
 
+RELAXED_STEPS = 1e12  # dt / lambda while seating: the Maxwell mode is fully relaxed
+INSTANT = 1e-8  # dt / lambda of a pressure step with zero ramp time
 MAX_SEAL_RESOLVES = 3
 MAX_UZAWA_PASSES = 2
 
@@ -57,6 +58,7 @@ class State:
     volume_change: float
     max_stretch: float
     newton: tuple[NewtonReport, ...] = field(repr=False, default=())
+    time: float | None = None  # protocol time (s); None in equilibrium runs
 
 
 class Equilibrium:
@@ -152,7 +154,12 @@ class Equilibrium:
 
 
 class AspirationRun:
-    """Seat, then step through the requested pressures; `on_state` receives each State."""
+    """Seat, then follow the loading; `on_state` receives each accepted State.
+
+    Equilibrium scenes continue the suction through `pressures_Pa`; time-dependent scenes follow
+    `protocol` in time. Both go through `_advance`, one step at a time: set the knobs, predict,
+    solve, and on success record the state and commit the history (contact multiplier, Maxwell
+    stress)."""
 
     def __init__(self, scene: Scene, problem: AspirationProblem, equilibrium: Equilibrium, on_state):
         self.scene = scene
@@ -162,8 +169,10 @@ class AspirationRun:
         self.on_state = on_state
         self.tare_tip = 0.0
         self.step = 0
+        self.time: float | None = None  # protocol time (s), None for equilibrium runs
         self.states: list[State] = []
-        self._previous: tuple[np.ndarray, float] | None = None  # (state, suction) before the last step
+        self.markers: list[tuple[str, State]] = []  # (segment end label, state) for summaries
+        self._previous: tuple[np.ndarray, float] | None = None  # (state, parameter) before the last step
 
     def _record(self, reports, requested: bool) -> State:
         eq = self.eq
@@ -178,15 +187,21 @@ class AspirationRun:
             volume_change=eq.volume(),
             max_stretch=eq.stretch(),
             newton=tuple(reports),
+            time=self.time,
         )
         self.states.append(state)
         self.on_state(state)  # outputs see the contact pressure of this state
         eq.accept()
+        if self.problem.maxwell is not None:
+            self.problem.maxwell.commit(self.problem.w)
         self.step += 1
         return state
 
     def seat(self) -> State:
         knobs, cfg, sc = self.problem.knobs, self.scene.solver.seating, self.scales
+        maxwell = self.problem.maxwell
+        if maxwell is not None:  # relaxed during the tare: the Maxwell mode carries no stress
+            maxwell.dt.value = RELAXED_STEPS * float(maxwell.mode.relaxation_time.value)
         working_penalty = float(knobs.penalty.value)
         knobs.suction.value = sc.stress(self.scene.loading.tare_pressure_Pa)
         knobs.penalty.value = sc.from_E(cfg.soft_penalty_E_per_Rp)
@@ -208,16 +223,25 @@ class AspirationRun:
         if not ok:
             raise RunFailed(f"the tare state did not converge at the working penalty ({rs[-1].reason})")
         self.tare_tip = self.eq.tip()
-        return self._record(reports, requested=True)
+        if maxwell is not None:
+            self.time = 0.0
+        state = self._record(reports, requested=True)
+        if maxwell is not None:
+            maxwell.reset(self.problem.w)
+        return state
 
     def load(self) -> None:
-        sc = self.scales
-        controller = StepController.start(self.scene.solver.stepping)
-        for target_Pa in self.scene.loading.pressures_Pa:
-            target = sc.stress(target_Pa)
-            self._continue_to(target, controller)
+        """Follow the scene's loading: equilibria or the time protocol."""
+        if self.scene.loading.protocol is None:
+            controller = StepController.start(self.scene.solver.stepping)
+            for target_Pa in self.scene.loading.pressures_Pa:
+                self._continue_to(self.scales.stress(target_Pa), controller)
+        else:
+            self._follow_protocol()
 
+    # -- equilibria -------------------------------------------------------------------------
     def _continue_to(self, target: float, controller: StepController) -> None:
+        """Continue the suction to target (nondimensional) at frozen time."""
         knobs, sc = self.problem.knobs, self.scales
         while True:
             current = float(knobs.suction.value)
@@ -225,39 +249,112 @@ class AspirationRun:
             if abs(remaining) < 1e-14:
                 return
             increment = controller.propose(remaining)
-            knobs.suction.value = current + sc.from_E(increment)
-            accepted = self.problem.w.x.array.copy()
-            self._predict(current, float(knobs.suction.value))
-            ok, reports = self.eq.solve()
+            new = current + sc.from_E(increment)
+            ok, reports, _ = self._advance(current, new, lambda s=new: setattr(knobs.suction, "value", s))
             if not ok:
-                self.problem.w.x.array[:] = accepted
-                knobs.suction.value = current
-                try:
-                    controller.failed(increment)
-                except StepTooSmall as exc:
-                    raise RunFailed(
-                        f"continuation stopped at dp = {sc.to_Pa(current):.4g} Pa (dp/E = {sc.to_over_E(current):.4g}, "
-                        f"L/Rp = {self.states[-1].length:.4g}) on the way to {sc.to_Pa(target):.4g} Pa: {exc} "
-                        f"(last Newton: {reports[-1].reason})"
-                    ) from None
-                log.debug("step to dp/E=%.4g failed (%s): increment cut to %.3g",
-                          sc.to_over_E(current) + increment, reports[-1].reason, controller.increment)
+                self._failed(controller, increment, f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa",
+                             reports)
                 continue
-            self._previous = (accepted, current)
             controller.succeeded(sum(r.iterations for r in reports))
-            self._record(reports, requested=math.isclose(float(knobs.suction.value), target, rel_tol=1e-12))
+            self._record(reports, requested=math.isclose(new, target, rel_tol=1e-12))
 
+    # -- time protocol ----------------------------------------------------------------------
+    def _follow_protocol(self) -> None:
+        loading, sc = self.scene.loading, self.scales
+        maxwell = self.problem.maxwell
+        relaxation = float(maxwell.mode.relaxation_time.value)
+        settings = self.scene.solver.time_stepping
+        clock = TimeController(settings, relaxation, self.scene.solver.stepping.target_iterations)
+        outputs = sorted(self.scene.output.times_s or [])
+        tare = sc.stress(loading.tare_pressure_Pa)
+        extra = 0.0  # suction on top of the tare, nondimensional
+        for index, segment in enumerate(loading.protocol):
+            self._previous = None  # the rate jumps at a segment boundary: no extrapolation across it
+            if isinstance(segment, Ramp) and segment.over_s == 0:
+                self._jump(tare + sc.stress(segment.ramp_to_Pa))
+                extra = sc.stress(segment.ramp_to_Pa)
+            else:
+                start, duration = self.time, (segment.over_s if isinstance(segment, Ramp) else segment.hold_s)
+                end_extra = sc.stress(segment.ramp_to_Pa) if isinstance(segment, Ramp) else extra
+                rate = (end_extra - extra) / duration
+                cap = math.inf
+                if rate != 0:  # bound the load increment per step as in the equilibrium stepping
+                    cap = min(duration / settings.ramp_steps,
+                              sc.from_E(self.scene.solver.stepping.initial_increment) / abs(rate))
+                clock.restart(cap)
+                suction_at = lambda t, s0=extra, t0=start: tare + s0 + rate * (t - t0)  # noqa: E731
+                self._march(start + duration, suction_at, clock, outputs)
+                extra = end_extra
+            self.markers.append((f"segment {index} end", self.states[-1]))
 
-    def _predict(self, current: float, new: float) -> None:
-        """Secant predictor: extrapolate the last two accepted states to the new suction."""
+    def _march(self, end: float, suction_at, clock: TimeController, outputs: list[float]) -> None:
+        knobs, maxwell = self.problem.knobs, self.problem.maxwell
+        while end - self.time > 1e-12 * max(end, 1.0):
+            milestone = min([t for t in outputs if t > self.time + 1e-12] + [end])
+            dt = clock.propose(milestone - self.time)
+            t_new = self.time + dt
+
+            def set_knobs(t=t_new, dt=dt):
+                knobs.suction.value = suction_at(t)
+                maxwell.dt.value = dt
+
+            ok, reports, predicted = self._advance(self.time, t_new, set_knobs)
+            if not ok:
+                self._failed(clock, dt, f"t = {self.time:.4g} s", f"t = {end:.4g} s", reports)
+                continue
+            self.time = t_new
+            state = self._record(reports, requested=any(math.isclose(t_new, t) for t in outputs + [end]))
+            clock.succeeded(state.iterations, None if predicted is None else abs(state.length - predicted))
+
+    def _jump(self, target: float) -> None:
+        """A pressure step with zero ramp time: the instantaneous response (dt -> 0)."""
+        maxwell = self.problem.maxwell
+        maxwell.dt.value = INSTANT * float(maxwell.mode.relaxation_time.value)
+        self._continue_to(target, StepController.start(self.scene.solver.stepping))
+        self._previous = None
+
+    # -- one step ---------------------------------------------------------------------------
+    def _advance(self, parameter: float, new: float, set_knobs) -> tuple[bool, list[NewtonReport], float | None]:
+        """Set the knobs for the new parameter (suction or time), predict, solve. On failure the
+        knobs and the state are restored. Returns the predicted L for the error estimate."""
+        knobs = self.problem.knobs
+        saved_suction = float(knobs.suction.value)
+        saved_dt = None if self.problem.maxwell is None else float(self.problem.maxwell.dt.value)
+        accepted = self.problem.w.x.array.copy()
+        set_knobs()
+        predicted = self._predict(parameter, new)
+        ok, reports = self.eq.solve()
+        if not ok:
+            self.problem.w.x.array[:] = accepted
+            self.problem.w.x.scatter_forward()
+            knobs.suction.value = saved_suction
+            if saved_dt is not None:
+                self.problem.maxwell.dt.value = saved_dt
+            return False, reports, None
+        self._previous = (accepted, parameter)
+        return True, reports, predicted
+
+    def _failed(self, controller, tried: float, where: str, goal: str, reports) -> None:
+        try:
+            controller.failed(tried)
+        except StepTooSmall as exc:
+            raise RunFailed(
+                f"continuation stopped at {where} (L/Rp = {self.states[-1].length:.4g}) on the way to {goal}: "
+                f"{exc} (last Newton: {reports[-1].reason})"
+            ) from None
+        log.debug("step from %s failed (%s): cut to %.3g", where, reports[-1].reason, controller.increment)
+
+    def _predict(self, current: float, new: float) -> float | None:
+        """Secant predictor: extrapolate the last two accepted states; returns the predicted L."""
         if self._previous is None:
-            return
-        before, suction_before = self._previous
-        if suction_before == current:
-            return
+            return None
+        before, parameter_before = self._previous
+        if parameter_before == current:
+            return None
         w = self.problem.w.x.array
-        w += (w - before) * ((new - current) / (current - suction_before))
+        w += (w - before) * ((new - current) / (current - parameter_before))
         self.problem.w.x.scatter_forward()
+        return self.eq.tip() - self.tare_tip
 
 
 def _geometric_ladder(start: float, stop: float, ratio: float = math.sqrt(10.0)) -> list[float]:
@@ -268,9 +365,3 @@ def _geometric_ladder(start: float, stop: float, ratio: float = math.sqrt(10.0))
     if not math.isclose(values[-1], stop):
         values.append(stop)
     return values
-
-
-def timed(fn, *args, **kwargs):
-    t0 = time.perf_counter()
-    result = fn(*args, **kwargs)
-    return result, time.perf_counter() - t0

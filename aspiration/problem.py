@@ -24,6 +24,7 @@ from aspiration.scales import Scales
 from forms.contact import AugmentedLagrangianContact, PipetteProfile
 from forms.equilibrium import stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
+from forms.maxwell import MaxwellMode
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import Seal, angle_of_point, suction_work
 from forms.spring import axial_spring_energy
@@ -42,6 +43,31 @@ class Knobs:
 
 
 @dataclass
+class MaxwellState:
+    """History of the Maxwell mode (S6)-(S7): S_n at the quadrature points, u_n, and dt.
+
+    `commit` makes the accepted state the start of the next step; before the first step after
+    the tare S_n = 0 (the mode is relaxed at the end of the tare) and u_n is the tare state.
+    """
+
+    mode: MaxwellMode
+    pullback: fem.Function  # S_n, in a quadrature space
+    previous_displacement: fem.Function  # u_n
+    dt: fem.Constant  # seconds
+    updated: fem.Expression  # S_{n+1}(u) at the quadrature points
+    stress: ufl.core.expr.Expr  # tau_v(u), Cauchy
+
+    def commit(self, w: fem.Function) -> None:
+        self.pullback.interpolate(self.updated)
+        self.previous_displacement.interpolate(w.sub(0))
+
+    def reset(self, w: fem.Function) -> None:
+        """Relaxed at the current state: S_n = 0, u_n = u."""
+        self.pullback.x.array[:] = 0.0
+        self.previous_displacement.interpolate(w.sub(0))
+
+
+@dataclass
 class AspirationProblem:
     geometry: Geometry
     W: fem.FunctionSpace
@@ -54,6 +80,7 @@ class AspirationProblem:
     residual: ufl.Form
     seating_residual: ufl.Form
     bcs: list
+    maxwell: MaxwellState | None = None  # only viscoelastic scenes carry it
 
     @property
     def displacement(self):
@@ -71,8 +98,14 @@ class AspirationProblem:
     def deformation_gradient(self):
         return deformation_gradient(self.displacement, ufl.SpatialCoordinate(self.geometry.mesh))
 
-    def cauchy_stress(self):
+    def elastic_stress(self):
         return self.material.cauchy_stress(self.deformation_gradient, self.pressure)
+
+    def cauchy_stress(self):
+        """(S6): the elastic stress plus the Maxwell stress when the scene has one."""
+        if self.maxwell is None:
+            return self.elastic_stress()
+        return self.elastic_stress() + self.maxwell.stress
 
 
 def taylor_hood_space(mesh) -> fem.FunctionSpace:
@@ -126,10 +159,37 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     contact_work = ufl.derivative(contact.energy(x) * R * ds_contact, w, ufl.TestFunction(W))
     suction = suction_work(knobs.suction, seal, x, F, v, X, N) * ds_contact
     residual = solid + contact_work + suction
+    maxwell = None
+    if scene.material.model == "viscoelastic":
+        maxwell = maxwell_state(scene, geometry, u, F, constant)
+        residual += stress_power(maxwell.mode.first_piola(maxwell_pullback(maxwell, F), F), v, X) * dx
     spring = ufl.derivative(axial_spring_energy(knobs.spring, u) * R * geometry.ds_outer, w, ufl.TestFunction(W))
 
     axis = geometry.facet_tags.find(int(Tags.AXIS))
     radial = W.sub(0).sub(0)
     axis_dofs = fem.locate_dofs_topological(radial, mesh.topology.dim - 1, axis)
     bcs = [fem.dirichletbc(PETSc.ScalarType(0.0), axis_dofs, radial)]
-    return AspirationProblem(geometry, W, w, knobs, material, contact, multiplier, seal, residual, residual + spring, bcs)
+    return AspirationProblem(geometry, W, w, knobs, material, contact, multiplier, seal, residual, residual + spring,
+                             bcs, maxwell)
+
+
+def maxwell_pullback(state: MaxwellState, F):
+    """S_{n+1} as a function of the current deformation gradient."""
+    X = ufl.SpatialCoordinate(state.previous_displacement.function_space.mesh)
+    F_old = deformation_gradient(state.previous_displacement, X)
+    return state.mode.updated_pullback(state.pullback, F_old, F, state.dt)
+
+
+def maxwell_state(scene: Scene, geometry: Geometry, u, F, constant) -> MaxwellState:
+    mesh = geometry.mesh
+    degree = geometry.quadrature_degree
+    tensor = basix.ufl.quadrature_element(mesh.basix_cell(), value_shape=(3, 3), degree=degree)
+    pullback = fem.Function(fem.functionspace(mesh, tensor), name="maxwell_pullback")
+    previous = fem.Function(fem.functionspace(mesh, ("Lagrange", 2, (2,))), name="previous_displacement")
+    mat = scene.material
+    mode = MaxwellMode(constant(mat.beta), constant(mat.relaxation_time_s))  # Gv = beta G, G = 1
+    state = MaxwellState(mode, pullback, previous, constant(mat.relaxation_time_s), None, None)
+    S_new = maxwell_pullback(state, F)
+    state.updated = fem.Expression(S_new, pullback.function_space.element.interpolation_points)
+    state.stress = mode.cauchy_stress(S_new, F)
+    return state

@@ -12,7 +12,7 @@ from mpi4py import MPI
 import dolfinx_solver  # noqa: F401
 from dolfinx import fem
 
-from aspiration.config import Scene
+from aspiration.config import Hold, Ramp, Scene
 from aspiration.driver import AspirationRun, Equilibrium, RunFailed, State
 from aspiration.geometry import build_geometry
 from aspiration.outputs import CsvLog, FieldLog, OutputField, versions, write_json
@@ -30,6 +30,7 @@ class RunResult:
     status: str = "completed"
     message: str = ""
     counts: dict[str, int] = field(default_factory=dict)
+    markers: list = field(default_factory=list)  # (label, State) at protocol segment ends
 
     @property
     def requested(self) -> list[State]:
@@ -59,7 +60,7 @@ def output_fields(problem: AspirationProblem, eq: Equilibrium, scales: Scales) -
 def state_row(state: State, scales: Scales) -> dict:
     return {
         "step": state.step,
-        "time_s": None,  # equilibrium runs have no time
+        "time_s": state.time,  # None (empty) in equilibrium runs
         "pressure_Pa": scales.to_Pa(state.suction),
         "length_um": scales.to_um(state.length),
         "length_over_Rp": state.length,
@@ -103,13 +104,14 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
         t = time.perf_counter()
         csv_log.write(state_row(state, scales))
         if field_log is not None and state.requested:
-            field_log.write(float(sum(s.requested for s in run.states) - 1))
+            field_log.write(state.time if state.time is not None else float(sum(s.requested for s in run.states) - 1))
         io_seconds += time.perf_counter() - t
-        log.info("dp = %7.2f Pa  L/Rp = %.5f  Newton %2d%s", scales.to_Pa(state.suction), state.length,
+        when = f"t = {state.time:8.3f} s  " if state.time is not None else ""
+        log.info("%sdp = %7.2f Pa  L/Rp = %.5f  Newton %2d%s", when, scales.to_Pa(state.suction), state.length,
                  state.iterations, "  *" if state.requested else "")
 
     run = AspirationRun(scene, problem, eq, on_state)
-    result = RunResult(scene, run.states, timings, counts=counts)
+    result = RunResult(scene, run.states, timings, counts=counts, markers=run.markers)
     t0 = time.perf_counter()
     try:
         run.seat()
@@ -128,11 +130,12 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
 
 def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
     states = result.states
-    requested = [
-        {"pressure_Pa": scales.to_Pa(s.suction), "length_um": scales.to_um(s.length), "length_over_Rp": s.length,
-         "newton_iterations": s.iterations, "penetration_over_Rp": s.penetration}
-        for s in result.requested[1:]
-    ]
+    def point(s):
+        out = {"pressure_Pa": scales.to_Pa(s.suction), "length_um": scales.to_um(s.length), "length_over_Rp": s.length,
+               "newton_iterations": s.iterations, "penetration_over_Rp": s.penetration}
+        return out if s.time is None else {"time_s": s.time, **out}
+
+    requested = [point(s) for s in result.requested[1:]]
     solvers = {name: {"solves": s.stats.solves, "failures": s.stats.failures, "iterations": s.stats.iterations,
                       "seconds": s.stats.seconds} for name, s in (("loading", eq.loading), ("seating", eq.seating))}
     return {
@@ -140,8 +143,9 @@ def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
         "message": result.message,
         "inputs": result.scene.model_dump(mode="json"),
         "scales": {"Rp_um": scales.length_um, "G_Pa": scales.stress_Pa},
-        "final": requested[-1] if requested else None,
-        "equilibria": requested,
+        "final": point(states[-1]) if len(states) > 1 else None,
+        "equilibria" if result.scene.loading.protocol is None else "requested_times": requested,
+        **({"creep": creep_summary(result, scales)} if result.scene.loading.protocol is not None else {}),
         "converged_states": len(states),
         "max_penetration_over_Rp": max((s.penetration for s in states), default=None),
         "wall_time_s": result.timings,
@@ -149,3 +153,35 @@ def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
         "mesh": result.counts,
         "versions": versions(),
     }
+
+
+def creep_summary(result: RunResult, scales: Scales) -> dict:
+    """The jump at the end of the first ramp, L at the end of every hold, and the effective creep
+    time: from the end of the first ramp to 63% of the creep over the hold that follows it."""
+    protocol = result.scene.loading.protocol
+    ends = dict(result.markers)
+    out: dict = {"holds": []}
+    for index, segment in enumerate(protocol):
+        state = ends.get(f"segment {index} end")
+        if state is None:
+            break
+        if isinstance(segment, Ramp) and "jump_over_Rp" not in out:
+            out["jump_over_Rp"], out["jump_um"], jump_index = state.length, scales.to_um(state.length), index
+        if isinstance(segment, Hold):
+            out["holds"].append({"end_s": state.time, "length_over_Rp": state.length,
+                                 "length_um": scales.to_um(state.length)})
+    hold_end = ends.get(f"segment {jump_index + 1} end") if "jump_over_Rp" in out else None
+    if hold_end is not None and isinstance(protocol[jump_index + 1], Hold):
+        start = ends[f"segment {jump_index} end"]
+        target = start.length + 0.63 * (hold_end.length - start.length)
+        hold = [s for s in result.states if start.time <= s.time <= hold_end.time]
+        out["creep_time_63_s"] = _crossing_time(hold, target, start.time)
+    return out
+
+
+def _crossing_time(states, target: float, origin: float) -> float | None:
+    """First time (from origin) at which L crosses target, linearly interpolated."""
+    for a, b in zip(states[:-1], states[1:]):
+        if (a.length - target) * (b.length - target) <= 0 and a.length != b.length:
+            return a.time + (target - a.length) / (b.length - a.length) * (b.time - a.time) - origin
+    return None

@@ -6,9 +6,10 @@ after a failure, and never step past a milestone (a requested pressure or a segm
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from aspiration.config import SteppingSettings
+from aspiration.config import SteppingSettings, TimeSteppingSettings
 
 
 class StepTooSmall(RuntimeError):
@@ -43,3 +44,45 @@ class StepController:
         self.increment = abs(tried) * self.settings.cutback
         if self.increment < self.settings.min_increment:
             raise StepTooSmall(f"increment {self.increment:.3g} is below the minimum {self.settings.min_increment:g}")
+
+
+@dataclass
+class TimeController:
+    """Time steps of a protocol segment, in seconds.
+
+    The step grows with easy Newton solves and follows a local error estimate: the distance
+    between the predicted (secant) and the computed L, which is O(dt^2). `restart` at every
+    segment: small after a ramp, `cap` bounds the load increment per step within a ramp."""
+
+    settings: TimeSteppingSettings
+    relaxation_s: float
+    target_iterations: int
+    dt: float = 0.0
+    cap: float = math.inf
+
+    @property
+    def increment(self) -> float:
+        return self.dt
+
+    def restart(self, cap: float = math.inf) -> None:
+        self.cap = cap
+        self.dt = min(self.settings.initial_over_relaxation * self.relaxation_s, cap)
+
+    def propose(self, remaining: float) -> float:
+        size = min(self.dt, self.cap, self.settings.max_over_relaxation * self.relaxation_s, remaining)
+        if remaining - size < 0.2 * size:  # no sliver before a milestone
+            size = remaining
+        return size
+
+    def succeeded(self, iterations: int, error: float | None) -> None:
+        factor = 1.5 if iterations < self.target_iterations else 1.0 if iterations <= self.target_iterations + 1 else 0.7
+        if error is not None:
+            tol = self.settings.length_tolerance_over_Rp
+            factor = min(factor, min(2.0, max(0.25, 0.9 * math.sqrt(tol / max(error, 1e-300)))))
+        self.dt *= factor
+
+    def failed(self, tried: float) -> None:
+        self.dt = 0.5 * tried
+        if self.dt < self.settings.min_over_relaxation * self.relaxation_s:
+            raise StepTooSmall(f"time step {self.dt:.3g} s is below the minimum "
+                               f"{self.settings.min_over_relaxation * self.relaxation_s:.3g} s")

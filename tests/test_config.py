@@ -27,7 +27,10 @@ def test_example_parses_with_defaults():
         ({"loading__pressures_Pa": [50, 5]}, "pressures_Pa[1] = 5 is below tare_pressure_Pa = 10"),
         ({"pipette__corner_radius_um": 2.0}, "must be smaller than wall_thickness_um"),
         ({"mesh__element": "hexahedron"}, "mesh.element = 'hexahedron': must be one of"),
-        ({"material__model": "viscoelastic"}, "not available yet"),
+        ({"material__model": "biphasic"}, "not available yet"),
+        ({"material__model": "rubber"}, "material.model = 'rubber': must be one of"),
+        ({"loading__protocol": [{"hold_s": 10.0}]}, "give exactly one of loading.pressures_Pa"),
+        ({"loading__pressures_Pa": None, "loading__protocol": [{"hold_s": 10.0}]}, "needs a time-dependent material"),
     ],
 )
 def test_bad_scene_is_one_clear_line(change, expected):
