@@ -1,0 +1,65 @@
+"""The Maxwell mode on the aspiration scene (S6)-(S7): its elastic limits and recovery."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aspiration.config import parse_scene
+from aspiration.run import run_scene
+from conftest import scene_dict
+
+E, NU, TARE = 480.0, 0.4, 10.0
+# Below ~100 Pa the jump also reflects the tare seating, which the soft (relaxed) cell and the
+# stiff elastic comparison do differently (Hertz-like lip contact): 3% apart at 80 Pa.
+JUMP_PA = 150.0
+COARSE = {"mesh__mouth_size_over_Rp": 0.07, "mesh__bulk_size_over_Rp": 0.7, "output__fields": False}
+
+
+def viscoelastic(beta, relaxation_s, protocol, **changes):
+    material = {"model": "viscoelastic", "youngs_modulus_Pa": E, "poissons_ratio": NU, "beta": beta,
+                "relaxation_time_s": relaxation_s}
+    return scene_dict(material=material, loading__pressures_Pa=None, loading__protocol=protocol, **COARSE, **changes)
+
+
+def run(tmp_path, data):
+    result = run_scene(parse_scene(data), tmp_path)
+    assert result.status == "completed", result.message
+    return result
+
+
+def elastic_length(tmp_path, pressure_Pa, youngs=E, nu=NU):
+    data = scene_dict(material={"model": "neo-hookean", "youngs_modulus_Pa": youngs, "poissons_ratio": nu},
+                      loading__pressures_Pa=[pressure_Pa], **COARSE)
+    return run(tmp_path, data).states[-1].length
+
+
+def test_long_time_limit_is_the_elastic_equilibrium(tmp_path):
+    """t >> lambda: the Maxwell mode has relaxed and (S4) alone remains, within 0.2%."""
+    protocol = [{"ramp_to_Pa": 150.0, "over_s": 0.5}, {"hold_s": 30.0}]
+    creep = run(tmp_path / "ve", viscoelastic(1.0, 1.0, protocol)).states[-1].length
+    assert creep == pytest.approx(elastic_length(tmp_path / "el", TARE + 150.0), rel=2e-3)
+
+
+def test_fast_ramp_jump_is_elastic_with_shear_modulus_one_plus_beta(tmp_path):
+    """over_s << lambda at small dp/E: the jump is the elastic response with shear modulus
+    (1 + beta) G and the same bulk modulus kappa, within 2%."""
+    beta = 1.5
+    result = run(tmp_path / "ve", viscoelastic(beta, 1000.0, [{"ramp_to_Pa": JUMP_PA, "over_s": 0.05}]))
+    G, kappa = E / (2 * (1 + NU)), E / (3 * (1 - 2 * NU))
+    G_fast = (1 + beta) * G
+    E_fast = 9 * kappa * G_fast / (3 * kappa + G_fast)
+    nu_fast = (3 * kappa - 2 * G_fast) / (2 * (3 * kappa + G_fast))
+    jump = result.states[-1].length
+    assert jump == pytest.approx(elastic_length(tmp_path / "el", TARE + JUMP_PA, E_fast, nu_fast), rel=2e-2)
+
+
+def test_release_recovers_the_tare_shape(tmp_path):
+    """After the suction is released, a hold of 10 lambda brings L back within 1e-3 Rp."""
+    lam = 1.0
+    protocol = [{"ramp_to_Pa": 200.0, "over_s": 0.5}, {"hold_s": 3.0}, {"ramp_to_Pa": 0.0, "over_s": 0.5},
+                {"hold_s": 10 * lam}]
+    result = run(tmp_path, viscoelastic(1.0, lam, protocol))
+    lengths = np.array([s.length for s in result.states])
+    assert lengths.max() > 0.3
+    assert abs(lengths[-1]) < 1e-3
