@@ -174,13 +174,14 @@ class SteppingSettings(Strict):
 
 class TimeSteppingSettings(Strict):
     """Time steps of protocol runs, in units of the relaxation time; the step also follows the
-    Newton effort and a local error estimate of L (predictor against corrector)."""
+    Newton effort and the local error estimate of the Maxwell stress update."""
 
     initial_over_relaxation: Annotated[float, Field(gt=0)] = 0.01
     min_over_relaxation: Annotated[float, Field(gt=0)] = 1e-7
     max_over_relaxation: Annotated[float, Field(gt=0)] = 2.0
     ramp_steps: Annotated[int, Field(ge=1)] = 4
-    length_tolerance_over_Rp: Positive = 2e-4
+    stress_tolerance_over_G: Positive = 1e-3
+    fixed_step_s: Positive | None = Field(None, description="constant steps (verification); no adaptivity")
 
 
 class ContactSettings(Strict):

@@ -173,6 +173,7 @@ class AspirationRun:
         self.states: list[State] = []
         self.markers: list[tuple[str, State]] = []  # (segment end label, state) for summaries
         self._previous: tuple[np.ndarray, float] | None = None  # (state, parameter) before the last step
+        self.stress_error: float | None = None  # local error of the last Maxwell update (G)
 
     def _record(self, reports, requested: bool) -> State:
         eq = self.eq
@@ -193,7 +194,7 @@ class AspirationRun:
         self.on_state(state)  # outputs see the contact pressure of this state
         eq.accept()
         if self.problem.maxwell is not None:
-            self.problem.maxwell.commit(self.problem.w)
+            self.stress_error = self.problem.maxwell.commit(self.problem.w)
         self.step += 1
         return state
 
@@ -270,6 +271,7 @@ class AspirationRun:
         extra = 0.0  # suction on top of the tare, nondimensional
         for index, segment in enumerate(loading.protocol):
             self._previous = None  # the rate jumps at a segment boundary: no extrapolation across it
+            maxwell.forget_rate()
             if isinstance(segment, Ramp) and segment.over_s == 0:
                 self._jump(tare + sc.stress(segment.ramp_to_Pa))
                 extra = sc.stress(segment.ramp_to_Pa)
@@ -298,13 +300,13 @@ class AspirationRun:
                 knobs.suction.value = suction_at(t)
                 maxwell.dt.value = dt
 
-            ok, reports, predicted = self._advance(self.time, t_new, set_knobs)
+            ok, reports, _ = self._advance(self.time, t_new, set_knobs)
             if not ok:
                 self._failed(clock, dt, f"t = {self.time:.4g} s", f"t = {end:.4g} s", reports)
                 continue
             self.time = t_new
             state = self._record(reports, requested=any(math.isclose(t_new, t) for t in outputs + [end]))
-            clock.succeeded(state.iterations, None if predicted is None else abs(state.length - predicted))
+            clock.succeeded(state.iterations, self.stress_error)
 
     def _jump(self, target: float) -> None:
         """A pressure step with zero ramp time: the instantaneous response (dt -> 0)."""
@@ -312,6 +314,7 @@ class AspirationRun:
         maxwell.dt.value = INSTANT * float(maxwell.mode.relaxation_time.value)
         self._continue_to(target, StepController.start(self.scene.solver.stepping))
         self._previous = None
+        maxwell.forget_rate()
 
     # -- one step ---------------------------------------------------------------------------
     def _advance(self, parameter: float, new: float, set_knobs) -> tuple[bool, list[NewtonReport], float | None]:

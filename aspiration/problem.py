@@ -12,7 +12,9 @@ import math
 from dataclasses import dataclass
 
 import basix.ufl
+import numpy as np
 import ufl
+from mpi4py import MPI
 
 import dolfinx_solver  # noqa: F401
 from dolfinx import fem
@@ -24,7 +26,7 @@ from aspiration.scales import Scales
 from forms.contact import AugmentedLagrangianContact, PipetteProfile
 from forms.equilibrium import stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
-from forms.maxwell import MaxwellMode
+from forms.maxwell import MaxwellMode, local_error
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import Seal, angle_of_point, suction_work
 from forms.spring import axial_spring_energy
@@ -56,15 +58,36 @@ class MaxwellState:
     dt: fem.Constant  # seconds
     updated: fem.Expression  # S_{n+1}(u) at the quadrature points
     stress: ufl.core.expr.Expr  # tau_v(u), Cauchy
+    forcing: fem.Expression  # the step's forcing rate, for the error estimate
+    rate: fem.Function  # its values, same quadrature space as the pullback
+    last_rate: tuple[np.ndarray, float] | None = None  # (rate, dt) of the previous step
 
-    def commit(self, w: fem.Function) -> None:
+    def commit(self, w: fem.Function) -> float | None:
+        """Accept the step; returns the local error estimate of the stress update (units of G),
+        None when the previous step is unknown (after a reset or a segment boundary)."""
+        self.rate.interpolate(self.forcing)
+        owned = self.rate.function_space.dofmap.index_map.size_local * self.rate.function_space.dofmap.index_map_bs
+        rate, dt = self.rate.x.array[:owned].copy(), float(self.dt.value)
+        error = None
+        if self.last_rate is not None:
+            before, dt_before = self.last_rate
+            local = local_error(rate, before, dt, dt_before, float(self.mode.relaxation_time.value))
+            error = self.pullback.function_space.mesh.comm.allreduce(float(local.max()) if local.size else 0.0,
+                                                                    op=MPI.MAX)
+        self.last_rate = (rate, dt)
         self.pullback.interpolate(self.updated)
         self.previous_displacement.interpolate(w.sub(0))
+        return error
+
+    def forget_rate(self) -> None:
+        """The forcing rate jumps here (a segment boundary): no estimate across it."""
+        self.last_rate = None
 
     def reset(self, w: fem.Function) -> None:
         """Relaxed at the current state: S_n = 0, u_n = u."""
         self.pullback.x.array[:] = 0.0
         self.previous_displacement.interpolate(w.sub(0))
+        self.last_rate = None
 
 
 @dataclass
@@ -188,8 +211,12 @@ def maxwell_state(scene: Scene, geometry: Geometry, u, F, constant) -> MaxwellSt
     previous = fem.Function(fem.functionspace(mesh, ("Lagrange", 2, (2,))), name="previous_displacement")
     mat = scene.material
     mode = MaxwellMode(constant(mat.beta), constant(mat.relaxation_time_s))  # Gv = beta G, G = 1
-    state = MaxwellState(mode, pullback, previous, constant(mat.relaxation_time_s), None, None)
+    points = pullback.function_space.element.interpolation_points
+    state = MaxwellState(mode, pullback, previous, constant(mat.relaxation_time_s), None, None, None,
+                         fem.Function(pullback.function_space, name="maxwell_forcing"))
     S_new = maxwell_pullback(state, F)
-    state.updated = fem.Expression(S_new, pullback.function_space.element.interpolation_points)
+    state.updated = fem.Expression(S_new, points)
     state.stress = mode.cauchy_stress(S_new, F)
+    F_old = deformation_gradient(previous, ufl.SpatialCoordinate(mesh))
+    state.forcing = fem.Expression(mode.forcing_rate(F_old, F, state.dt), points)
     return state

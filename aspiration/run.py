@@ -38,7 +38,8 @@ class RunResult:
 
 
 def output_fields(problem: AspirationProblem, eq: Equilibrium, scales: Scales) -> list[OutputField]:
-    """Displacement, pressure, contact pressure and Cauchy stress, in um and Pa."""
+    """Displacement, pressure, contact pressure and Cauchy stress (and for viscoelastic scenes
+    its elastic and Maxwell parts), in um and Pa."""
     mesh = problem.geometry.mesh
 
     def space(shape=()):
@@ -48,13 +49,21 @@ def output_fields(problem: AspirationProblem, eq: Equilibrium, scales: Scales) -
         return fem.Function(fs, name=name)
 
     stress_space = space((3, 3))
-    stress = fem.Expression(problem.cauchy_stress(), stress_space.element.interpolation_points)
-    return [
+
+    def tensor(expr, name):
+        return OutputField(named(stress_space, name), fem.Expression(expr, stress_space.element.interpolation_points),
+                           scales.stress_Pa)
+
+    fields = [
         OutputField(named(space((2,)), "displacement_um"), problem.w.sub(0), scales.length_um),
         OutputField(named(space(), "pressure_Pa"), problem.w.sub(1), scales.stress_Pa),
         OutputField(named(space(), "contact_pressure_Pa"), eq.contact.pressure_expression, scales.stress_Pa),
-        OutputField(named(stress_space, "cauchy_stress_Pa"), stress, scales.stress_Pa),
+        tensor(problem.cauchy_stress(), "cauchy_stress_Pa"),
     ]
+    if problem.maxwell is not None:  # (S6): the total is the sum of these two
+        fields += [tensor(problem.elastic_stress(), "elastic_stress_Pa"),
+                   tensor(problem.maxwell.stress, "maxwell_stress_Pa")]
+    return fields
 
 
 def state_row(state: State, scales: Scales) -> dict:

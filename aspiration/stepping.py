@@ -50,9 +50,10 @@ class StepController:
 class TimeController:
     """Time steps of a protocol segment, in seconds.
 
-    The step grows with easy Newton solves and follows a local error estimate: the distance
-    between the predicted (secant) and the computed L, which is O(dt^2). `restart` at every
-    segment: small after a ramp, `cap` bounds the load increment per step within a ramp."""
+    The step grows with easy Newton solves and follows the local error estimate of the Maxwell
+    stress update (forms.maxwell.local_error, O(dt^3)), held near `stress_tolerance_over_G`.
+    `restart` at every segment: small after a ramp; `cap` bounds the load increment per step
+    within a ramp."""
 
     settings: TimeSteppingSettings
     relaxation_s: float
@@ -66,19 +67,25 @@ class TimeController:
 
     def restart(self, cap: float = math.inf) -> None:
         self.cap = cap
-        self.dt = min(self.settings.initial_over_relaxation * self.relaxation_s, cap)
+        fixed = self.settings.fixed_step_s
+        self.dt = fixed if fixed is not None else min(self.settings.initial_over_relaxation * self.relaxation_s, cap)
 
     def propose(self, remaining: float) -> float:
+        if self.settings.fixed_step_s is not None:
+            return min(self.dt, remaining)
         size = min(self.dt, self.cap, self.settings.max_over_relaxation * self.relaxation_s, remaining)
         if remaining - size < 0.2 * size:  # no sliver before a milestone
             size = remaining
         return size
 
     def succeeded(self, iterations: int, error: float | None) -> None:
+        if self.settings.fixed_step_s is not None:
+            self.dt = self.settings.fixed_step_s  # back to the fixed step after a cutback
+            return
         factor = 1.5 if iterations < self.target_iterations else 1.0 if iterations <= self.target_iterations + 1 else 0.7
         if error is not None:
-            tol = self.settings.length_tolerance_over_Rp
-            factor = min(factor, min(2.0, max(0.25, 0.9 * math.sqrt(tol / max(error, 1e-300)))))
+            ratio = self.settings.stress_tolerance_over_G / max(error, 1e-300)
+            factor = min(factor, min(2.0, max(0.25, 0.9 * ratio ** (1 / 3))))
         self.dt *= factor
 
     def failed(self, tried: float) -> None:

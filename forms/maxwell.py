@@ -15,6 +15,10 @@ b = lambda (1 - a) / dt and the forcing rate taken as its midpoint value,
 
     S_{n+1} = a S_n - Gv b m (Cbar^-1_{n+1} - Cbar^-1_n),   m = (J_n^(-2/3) + J_{n+1}^(-2/3)) / 2.
 
+Its local error comes from the change of the forcing rate f within a step: expanding the
+exponential weight, |S_exact - S_{n+1}| ~ dt^3 |df/dt| / (12 lambda), which the driver
+estimates from the rates of two consecutive steps (`local_error`).
+
 Stress relaxation at fixed F is exact (S_{n+1} = a S_n); for dt << lambda, b -> 1 and the mode
 is neo-Hookean with modulus Gv: tau = Gv (B - J^(2/3) I) when J stays 1. S_{n+1} is a UFL
 expression of the unknown displacement, so the Newton tangent that UFL derives is the exact
@@ -40,13 +44,16 @@ class MaxwellMode:
     shear_modulus: object
     relaxation_time: object
 
+    def forcing_rate(self, F_old, F_new, dt) -> ufl.core.expr.Expr:
+        """The step's constant forcing -Gv m (Cbar^-1_{n+1} - Cbar^-1_n) / dt."""
+        m = (ufl.det(F_old) ** (-2.0 / 3.0) + ufl.det(F_new) ** (-2.0 / 3.0)) / 2
+        increment = isochoric_inverse_cauchy_green(F_new) - isochoric_inverse_cauchy_green(F_old)
+        return -self.shear_modulus * m * increment / dt
+
     def updated_pullback(self, S_old, F_old, F_new, dt) -> ufl.core.expr.Expr:
         """S_{n+1} from S_n over a step dt from F_old to F_new (the scheme above)."""
         a = ufl.exp(-dt / self.relaxation_time)
-        b = self.relaxation_time * (1 - a) / dt
-        m = (ufl.det(F_old) ** (-2.0 / 3.0) + ufl.det(F_new) ** (-2.0 / 3.0)) / 2
-        increment = isochoric_inverse_cauchy_green(F_new) - isochoric_inverse_cauchy_green(F_old)
-        return a * S_old - self.shear_modulus * b * m * increment
+        return a * S_old + self.relaxation_time * (1 - a) * self.forcing_rate(F_old, F_new, dt)
 
     @staticmethod
     def cauchy_stress(S, F) -> ufl.core.expr.Expr:
@@ -57,3 +64,8 @@ class MaxwellMode:
     def first_piola(S, F) -> ufl.core.expr.Expr:
         """J tau_v F^-T = J F S: what the Maxwell mode adds to the first Piola stress."""
         return ufl.det(F) * F * S
+
+
+def local_error(rate_now, rate_before, dt_now: float, dt_before: float, relaxation_time: float):
+    """dt^3 |df/dt| / (12 lambda) with df/dt from the forcing rates of two consecutive steps."""
+    return dt_now**3 * abs(rate_now - rate_before) / ((dt_now + dt_before) / 2) / (12 * relaxation_time)

@@ -63,3 +63,42 @@ def test_release_recovers_the_tare_shape(tmp_path):
     lengths = np.array([s.length for s in result.states])
     assert lengths.max() > 0.3
     assert abs(lengths[-1]) < 1e-3
+
+
+def test_time_integration_converges_at_second_order_on_the_scene(tmp_path):
+    """Fixed steps dt, dt/2, dt/4 on the aspiration scene: L at the end of the hold converges
+    at order 2 (within 0.2). A plain penalty keeps the contact path independent, so the only
+    step dependence left is the time integration."""
+    protocol = [{"ramp_to_Pa": 120.0, "over_s": 1.0}, {"hold_s": 4.0}]
+    ends = []
+    for dt in (0.5, 0.25, 0.125):
+        data = viscoelastic(1.0, 2.0, protocol, solver__time_stepping={"fixed_step_s": dt},
+                            solver__contact={"augmented": False, "max_penetration_over_Rp": 0.01})
+        ends.append(run(tmp_path / str(dt), data).states[-1].length)
+    coarse, medium, fine = ends
+    order = np.log2(abs(coarse - medium) / abs(medium - fine))
+    assert abs(order - 2.0) < 0.2, (ends, order)
+
+
+def test_default_stepping_is_within_half_a_percent_of_refined(tmp_path):
+    """examples/creep.yaml shortened to a 60 s hold: the default adaptive steps against steps
+    refined by a 100x tighter stress tolerance, L(t) over the hold within 0.5%."""
+    import yaml
+
+    from conftest import EXAMPLES
+
+    base = yaml.safe_load((EXAMPLES / "creep.yaml").read_text())
+    base["loading"]["protocol"] = [{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 60.0}]
+    base["output"] = {"fields": False}
+    curves = []
+    for name, tol in (("default", None), ("refined", 1e-5)):
+        data = yaml.safe_load(yaml.safe_dump(base))
+        if tol is not None:
+            data["solver"] = {"time_stepping": {"stress_tolerance_over_G": tol}}
+        states = run(tmp_path / name, data).states
+        curves.append((np.array([s.time for s in states]), np.array([s.length for s in states])))
+    (t_default, L_default), (t_refined, L_refined) = curves
+    hold = t_default >= 0.5
+    reference = np.interp(t_default[hold], t_refined, L_refined)
+    assert np.max(np.abs(L_default[hold] - reference)) < 5e-3 * np.max(L_refined)
+    assert len(t_refined) > 2 * len(t_default)  # the refinement really refined
