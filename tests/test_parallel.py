@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import ufl
 import yaml
@@ -74,3 +75,23 @@ def test_mpirun_cli_matches_serial_cli(tmp_path):
         return [float(r["length_over_Rp"]) for r in rows if r["requested"] == "1"]
 
     assert lengths("np2") == pytest.approx(lengths("np1"), rel=1e-8, abs=1e-12)
+
+
+@pytest.mark.mpi
+def test_viscoelastic_creep_is_the_same_on_any_number_of_ranks():
+    material = {"model": "viscoelastic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, "beta": 1.0,
+                "relaxation_time_s": 2.0}
+    protocol = [{"ramp_to_Pa": 100.0, "over_s": 0.5}, {"hold_s": 4.0}]
+    data = scene_dict(**{**COARSE, "loading__pressures_Pa": None}, material=material, loading__protocol=protocol)
+
+    def creep(comm):
+        scene = parse_scene(data)
+        problem = build_problem(scene, build_geometry(scene, comm))
+        run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
+        run.seat()
+        run.load()
+        return [(s.time, s.length) for s in run.states]
+
+    parallel, serial = creep(MPI.COMM_WORLD), creep(MPI.COMM_SELF)
+    assert len(parallel) == len(serial)
+    assert np.allclose(parallel, serial, rtol=1e-8, atol=1e-12)
