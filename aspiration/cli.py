@@ -18,7 +18,6 @@ NOT_YET = {
     "sweep": "parameter sweeps over MPI ranks",
     "fit": "fitting material parameters to measured curves",
     "table": "correction tables",
-    "plot": "plots of results",
 }
 
 
@@ -30,6 +29,9 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="solve one scene")
     run.add_argument("config", type=Path)
     run.add_argument("--out", type=Path, help="output directory (overrides output.directory)")
+    run.add_argument("--plot", action="store_true", help="write the plots at the end (as aspirate plot)")
+    plot = sub.add_parser("plot", help="PNG plots of a results directory")
+    plot.add_argument("results", type=Path)
     check = sub.add_parser("check", help="validate a scene without solving")
     check.add_argument("config", type=Path)
     for name, what in NOT_YET.items():
@@ -49,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     configure(logging.DEBUG if args.verbose else logging.ERROR if args.quiet else logging.INFO)
     if args.command in NOT_YET:
         return _error(f"'aspirate {args.command}' ({NOT_YET[args.command]}) is not implemented in this version")
+    if args.command == "plot":
+        return _plot(args.results)
     try:
         scene = load_scene(args.config)
     except ConfigError as exc:
@@ -56,13 +60,29 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "check":
         _say(f"{args.config}: ok")
         return EXIT_OK
-    return _run(scene, args.out or Path(scene.output.directory))
+    return _run(scene, args.out or Path(scene.output.directory), args.plot)
 
 
-def _run(scene, out: Path) -> int:
+def _plot(results: Path) -> int:
+    from mpi4py import MPI
+
+    from aspiration.plots import ResultsError, plot_length
+
+    if MPI.COMM_WORLD.rank != 0:
+        return EXIT_OK
+    try:
+        _say(f"wrote {plot_length(results)}")
+    except ResultsError as exc:
+        return _error(str(exc), EXIT_BAD_INPUT)
+    return EXIT_OK
+
+
+def _run(scene, out: Path, plot: bool = False) -> int:
     from aspiration.run import run_scene
 
     result = run_scene(scene, out)
+    if plot:
+        _plot(out)
     if result.status != "completed":
         return _error(f"run failed: {result.message} (finished states are in {out})", EXIT_FAILED)
     final = result.states[-1]
