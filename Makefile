@@ -6,7 +6,7 @@ MPIRUN := $(VENV)/bin/mpirun
 # MUMPS/BLAS threads would oversubscribe the two cores under mpirun
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: setup test test-serial test-mpi lock clean
+.PHONY: setup test test-serial test-mpi bench lock clean
 
 setup: $(VENV)/.installed
 
@@ -25,6 +25,9 @@ test-serial: setup
 
 test-mpi: setup
 	$(MPIRUN) -n 2 $(PY) -m pytest -q -m mpi -p no:cacheprovider tests
+
+bench: setup
+	$(PY) benchmarks/bench.py
 
 lock: setup
 	$(PY) -m pip freeze --exclude-editable > requirements.lock.new && mv requirements.lock.new requirements.lock

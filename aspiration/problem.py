@@ -24,7 +24,7 @@ from aspiration.config import Scene
 from aspiration.geometry import Geometry
 from aspiration.scales import Scales
 from forms.contact import AugmentedLagrangianContact, PipetteProfile
-from forms.equilibrium import stress_power
+from forms.equilibrium import mixed_solid_work, stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
 from forms.maxwell import MaxwellMode, local_error
 from forms.neo_hookean import NeoHookean
@@ -178,7 +178,7 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
 
     dx, ds_contact = geometry.dx, geometry.ds_contact
     # Internal work, as the variation of the mixed energy: (S4)/(S5) in u and the constraint in p.
-    solid = stress_power(material.first_piola(F, p), v, X) * dx + material.pressure_constraint(F, p) * q * R * dx
+    solid = mixed_solid_work(material, F, p, v, q, X) * dx
     contact_work = ufl.derivative(contact.energy(x) * R * ds_contact, w, ufl.TestFunction(W))
     suction = suction_work(knobs.suction, seal, x, F, v, X, N) * ds_contact
     residual = solid + contact_work + suction

@@ -10,3 +10,8 @@ from forms.kinematics import displacement_gradient, radius
 def stress_power(P, v, X) -> ufl.core.expr.Expr:
     """P : grad(v) R, the internal virtual work density of the axisymmetric body."""
     return ufl.inner(P, displacement_gradient(v, X)) * radius(X)
+
+
+def mixed_solid_work(material, F, p, v, q, X) -> ufl.core.expr.Expr:
+    """The u-p solid of forms.neo_hookean: stress power plus the volumetric constraint (times dx)."""
+    return stress_power(material.first_piola(F, p), v, X) + material.pressure_constraint(F, p) * q * radius(X)

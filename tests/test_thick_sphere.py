@@ -22,8 +22,8 @@ from petsc4py import PETSc
 from aspiration.config import NewtonSettings
 from aspiration.newton import NewtonSolver
 from aspiration.problem import taylor_hood_space
-from forms.equilibrium import stress_power
-from forms.kinematics import deformation_gradient, radius
+from forms.equilibrium import mixed_solid_work
+from forms.kinematics import deformation_gradient
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import follower_pressure_work
 from meshes import ShellTags, thick_shell
@@ -112,7 +112,6 @@ def build_sphere(element: str) -> Sphere:
     u, p = ufl.split(w)
     v, q = ufl.TestFunctions(W)
     X = ufl.SpatialCoordinate(mesh)
-    R = radius(X)
     F = deformation_gradient(u, X)
     N = ufl.FacetNormal(mesh)
     dx = ufl.Measure("dx", domain=mesh, metadata=METADATA)
@@ -121,8 +120,7 @@ def build_sphere(element: str) -> Sphere:
     material = NeoHookean(1.0, 0.0)  # G = 1, 1/kappa = 0: incompressible (S5)
     pressure = fem.Constant(mesh, PETSc.ScalarType(0.0))
     residual = (
-        stress_power(material.first_piola(F, p), v, X) * dx
-        + material.pressure_constraint(F, p) * q * R * dx
+        mixed_solid_work(material, F, p, v, q, X) * dx
         + follower_pressure_work(pressure, F, v, X, N) * ds(int(ShellTags.INNER))
     )
 
