@@ -1,7 +1,8 @@
 """The `aspirate` command. `main(argv)` returns the exit code and is tested directly.
 
 Exit codes: 0 success, 1 the run failed (the message names the state reached; results so far
-are on disk), 2 bad input (one line per problem).
+are on disk), 2 bad input (one line per problem), 130 interrupted (Ctrl-C or SIGTERM; results
+so far are on disk).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 
 from aspiration.config import ConfigError, load_scene
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 NOT_YET = {
     "sweep": "parameter sweeps over MPI ranks",
     "fit": "fitting material parameters to measured curves",
@@ -30,6 +31,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("config", type=Path)
     run.add_argument("--out", type=Path, help="output directory (overrides output.directory)")
     run.add_argument("--plot", action="store_true", help="write the plots at the end (as aspirate plot)")
+    run.add_argument("--force", action="store_true", help="overwrite results already in the output directory")
     plot = sub.add_parser("plot", help="PNG plots of a results directory")
     plot.add_argument("results", type=Path)
     check = sub.add_parser("check", help="validate a scene without solving")
@@ -60,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "check":
         _say(f"{args.config}: ok")
         return EXIT_OK
-    return _run(scene, args.out or Path(scene.output.directory), args.plot)
+    return _run(scene, args.out or Path(scene.output.directory), args.plot, args.force)
 
 
 def _plot(results: Path) -> int:
@@ -77,10 +79,29 @@ def _plot(results: Path) -> int:
     return EXIT_OK
 
 
-def _run(scene, out: Path, plot: bool = False) -> int:
-    from aspiration.run import run_scene
+def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
+    import signal
 
-    result = run_scene(scene, out)
+    from aspiration.driver import clear_stop, request_stop
+    from aspiration.run import OutputExists, run_scene
+
+    def stop(signum, frame):  # Ctrl-C or SIGTERM: finish the current state, write, exit
+        if signum == signal.SIGINT and frame is not None and getattr(stop, "asked", False):
+            raise KeyboardInterrupt  # a second Ctrl-C does not wait
+        stop.asked = True
+        request_stop()
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        result = run_scene(scene, out, force=force)
+    except OutputExists as exc:
+        return _error(str(exc), EXIT_BAD_INPUT)
+    except KeyboardInterrupt:
+        return _error(f"interrupted: the states finished so far are in {out}", EXIT_INTERRUPTED)
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        clear_stop()
     if plot:
         _plot(out)
     if result.status != "completed":

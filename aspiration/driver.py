@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from mpi4py import MPI
 
 from aspiration.config import Ramp, Scene
 from aspiration.newton import NewtonReport, NewtonSolver
@@ -42,6 +43,23 @@ MAX_UZAWA_PASSES = 2
 
 class RunFailed(RuntimeError):
     """The continuation stopped; str() names the state reached."""
+
+
+class StopRequested(KeyboardInterrupt):
+    """Raised between steps after `request_stop` (from a signal handler)."""
+
+
+_stop = {"requested": False}
+
+
+def request_stop() -> None:
+    """Ask the running continuation to stop after the state it is solving. Safe in a signal
+    handler: raising there instead would surface inside PETSc's callbacks as a PETSc error."""
+    _stop["requested"] = True
+
+
+def clear_stop() -> None:
+    _stop["requested"] = False
 
 
 @dataclass(frozen=True)
@@ -196,6 +214,9 @@ class AspirationRun:
         if self.problem.maxwell is not None:
             self.stress_error = self.problem.maxwell.commit(self.problem.w)
         self.step += 1
+        # every rank must stop at the same state, whichever got the signal first
+        if self.problem.geometry.mesh.comm.allreduce(_stop["requested"], op=MPI.LOR):
+            raise StopRequested
         return state
 
     def seat(self) -> State:

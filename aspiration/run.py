@@ -82,9 +82,22 @@ def state_row(state: State, scales: Scales) -> dict:
     }
 
 
+class OutputExists(FileExistsError):
+    """The output directory already holds results; str() is one line."""
+
+
+RESULT_FILES = ("aspiration.csv", "summary.json", "fields.xdmf")
+
+
 def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
-              jit_options: dict | None = None) -> RunResult:
+              jit_options: dict | None = None, force: bool = False) -> RunResult:
+    """Run the scene, writing as it goes. Refuses to overwrite earlier results unless force.
+    An interruption (KeyboardInterrupt, or SIGTERM turned into one by the CLI) still writes
+    summary.json with status "interrupted" and propagates."""
     out = Path(out_dir)
+    if not force and any((out / name).exists() for name in RESULT_FILES):
+        raise OutputExists(f"{out} already holds results: choose another --out (or output.directory), "
+                           "or pass --force to overwrite them")
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
     comm.barrier()
@@ -116,9 +129,10 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
             field_log.write(state.time if state.time is not None else float(sum(s.requested for s in run.states) - 1))
         io_seconds += time.perf_counter() - t
         when = f"t = {state.time:8.3f} s  " if state.time is not None else ""
-        log.info("%sdp = %7.2f Pa  L/Rp = %.5f  Newton %2d%s", when, scales.to_Pa(state.suction), state.length,
-                 state.iterations, "  *" if state.requested else "")
+        log.info("%sdp = %7.2f Pa  L/Rp = %.5f  Newton %2d  %s%s", when, scales.to_Pa(state.suction), state.length,
+                 state.iterations, progress.line(state), "  *" if state.requested else "")
 
+    progress = Progress(scene, scales)
     run = AspirationRun(scene, problem, eq, on_state)
     result = RunResult(scene, run.states, timings, counts=counts, markers=run.markers)
     t0 = time.perf_counter()
@@ -127,6 +141,9 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
         run.load()
     except RunFailed as exc:
         result.status, result.message = "failed", str(exc)
+    except KeyboardInterrupt:
+        result.status, result.message = "interrupted", f"interrupted after {len(run.states)} converged states"
+        raise
     finally:
         timings["solve_s"] = time.perf_counter() - t0 - io_seconds
         timings["io_s"] = io_seconds
@@ -135,6 +152,32 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
             field_log.close()
         write_json(out / "summary.json", summary(result, scales, eq), comm)
     return result
+
+
+class Progress:
+    """Fraction done and an ETA from the elapsed time: protocol time, or the suction reached."""
+
+    def __init__(self, scene: Scene, scales: Scales):
+        loading = scene.loading
+        self.duration = loading.duration_s if loading.protocol is not None else None
+        self.tare = scales.stress(loading.tare_pressure_Pa)
+        targets = [scales.stress(p) for p in loading.pressures_Pa or []]
+        self.span = sum(abs(b - a) for a, b in zip([self.tare, *targets[:-1]], targets)) if targets else 0.0
+        self.travelled, self.last = 0.0, self.tare
+        self.start = time.perf_counter()
+
+    def fraction(self, state: State) -> float:
+        if self.duration is not None:
+            return (state.time or 0.0) / self.duration if self.duration > 0 else 1.0
+        self.travelled += abs(state.suction - self.last)
+        self.last = state.suction
+        return self.travelled / self.span if self.span > 0 else 1.0
+
+    def line(self, state: State) -> str:
+        done = min(max(self.fraction(state), 0.0), 1.0)
+        elapsed = time.perf_counter() - self.start
+        eta = f"ETA {elapsed * (1 - done) / done:5.1f} s" if done > 0.01 else "ETA   ..."
+        return f"[{100 * done:5.1f}%  step {state.step:4d}  {eta}]"
 
 
 def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import signal
+import threading
 from collections.abc import Iterator
 from typing import Literal
 
@@ -18,10 +20,14 @@ GMSH_RANK = 0
 
 @contextlib.contextmanager
 def gmsh_model(name: str, comm: MPI.Comm) -> Iterator[gmsh.model | None]:
-    """A fresh gmsh model on rank 0 (None elsewhere); gmsh is finalized afterwards."""
+    """A fresh gmsh model on rank 0 (None elsewhere); gmsh is finalized afterwards.
+
+    The gmsh library installs its own C-level signal handlers, which would turn a later SIGTERM
+    into an abrupt exit: the Python handlers in force before are re-installed afterwards."""
     if comm.rank != GMSH_RANK:
         yield None
         return
+    handlers = _python_signal_handlers()
     started_here = not gmsh.isInitialized()
     if started_here:
         gmsh.initialize(interruptible=False)
@@ -33,6 +39,18 @@ def gmsh_model(name: str, comm: MPI.Comm) -> Iterator[gmsh.model | None]:
         gmsh.model.remove()
         if started_here:
             gmsh.finalize()
+        _restore(handlers)
+
+
+def _python_signal_handlers() -> dict:
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(s) is not None}
+
+
+def _restore(handlers: dict) -> None:
+    for signum, handler in handlers.items():
+        signal.signal(signum, handler)
 
 
 def set_element_options(element: Element, *, size_from_points: bool = False) -> None:

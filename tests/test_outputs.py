@@ -1,0 +1,49 @@
+"""Safe outputs: no silent overwrite, and an interrupted run keeps what it finished."""
+
+from __future__ import annotations
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import yaml
+
+from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, main
+from conftest import EXAMPLES, scene_dict
+
+COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "output__fields": False,
+          "loading__pressures_Pa": [60.0]}
+
+
+def test_existing_results_are_not_overwritten_without_force(tmp_path, capsys):
+    config = tmp_path / "scene.yaml"
+    config.write_text(yaml.safe_dump(scene_dict(**COARSE)))
+    out = tmp_path / "out"
+    assert main(["-q", "run", str(config), "--out", str(out)]) == 0
+    first = (out / "summary.json").read_text()
+    assert main(["-q", "run", str(config), "--out", str(out)]) == EXIT_BAD_INPUT
+    assert "already holds results" in capsys.readouterr().err
+    assert (out / "summary.json").read_text() == first
+    assert main(["-q", "run", str(config), "--out", str(out), "--force"]) == 0
+
+
+def test_sigterm_stops_the_run_and_keeps_the_finished_states(tmp_path):
+    out = tmp_path / "creep"
+    proc = subprocess.Popen([sys.executable, "-m", "aspiration", "-q", "run", str(EXAMPLES / "creep.yaml"),
+                             "--out", str(out)], stderr=subprocess.PIPE, text=True)
+    csv_path = out / "aspiration.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and (not csv_path.exists() or len(csv_path.read_text().splitlines()) < 6):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == EXIT_INTERRUPTED
+    assert "interrupted" in err
+    rows = list(csv.DictReader(csv_path.open()))
+    assert len(rows) >= 5 and float(rows[-1]["time_s"]) < 301.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert summary["converged_states"] == len(rows)
