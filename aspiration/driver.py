@@ -96,6 +96,7 @@ class Equilibrium:
         self.stretch = MaxStretch(problem)
         self.max_penetration = scene.solver.contact.max_penetration_over_Rp
         self.augmented = scene.solver.contact.augmented
+        self.warned_penetration = False
         # lambda <- nodal averages of the contact pressure over the contact facets
         self._update_multiplier = SurfaceAverage(
             problem.multiplier, problem.contact.pressure(problem.current_position), problem.geometry
@@ -126,9 +127,11 @@ class Equilibrium:
                 uzawa_passes += 1  # let the multiplier catch up at this load, then re-solve
                 self.accept()
                 continue
-            log.warning("penetration %.2e Rp exceeds solver.contact.max_penetration_over_Rp = %.1e: accepted and "
-                        "flagged; refine the mouth or raise the penalty", self.contact.max_penetration(),
-                        self.max_penetration)
+            (log.warning if not self.warned_penetration else log.debug)(
+                "penetration %.2e Rp exceeds solver.contact.max_penetration_over_Rp = %.1e: accepted (the CSV has "
+                "it per state); refine the mouth or raise the penalty", self.contact.max_penetration(),
+                self.max_penetration)
+            self.warned_penetration = True
             return True, reports
         self.problem.w.x.array[:], self.problem.multiplier.x.array[:] = start
         self.problem.w.x.scatter_forward()

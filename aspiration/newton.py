@@ -58,6 +58,9 @@ def petsc_options(settings: NewtonSettings, linear_solver: str) -> dict:
         "pc_type": "lu",
         "pc_factor_mat_solver_type": linear_solver,
         "ksp_error_if_not_converged": False,
+        # MUMPS's automatic scaling costs 8% of a run here and changes nothing: the system is
+        # nondimensional (lengths by Rp, stresses by G)
+        **({"mat_mumps_icntl_8": 0} if linear_solver == "mumps" else {}),
     }
 
 

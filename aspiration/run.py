@@ -144,6 +144,9 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
     except KeyboardInterrupt:
         result.status, result.message = "interrupted", f"interrupted after {len(run.states)} converged states"
         raise
+    except Exception as exc:  # a bug or a library error: say so in the summary, then propagate
+        result.status, result.message = "error", f"{type(exc).__name__}: {exc}"
+        raise
     finally:
         timings["solve_s"] = time.perf_counter() - t0 - io_seconds
         timings["io_s"] = io_seconds
