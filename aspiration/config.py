@@ -170,6 +170,7 @@ class SteppingSettings(Strict):
     target_iterations: Annotated[int, Field(ge=2, le=20)] = 4
     growth: Annotated[float, Field(gt=1, le=4)] = 1.5
     cutback: Annotated[float, Field(gt=0, lt=1)] = 0.5
+    max_states: Annotated[int, Field(ge=10)] = 5000  # a run that needs more has stalled
 
 
 class TimeSteppingSettings(Strict):

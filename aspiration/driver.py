@@ -217,6 +217,9 @@ class AspirationRun:
         if self.problem.maxwell is not None:
             self.stress_error = self.problem.maxwell.commit(self.problem.w)
         self.step += 1
+        if self.step > self.scene.solver.stepping.max_states:
+            raise RunFailed(f"stalled: {self.step} converged states without finishing the loading (last: L/Rp = "
+                            f"{state.length:.4g}); raise solver.stepping.max_states if that is expected")
         # every rank must stop at the same state, whichever got the signal first
         if self.problem.geometry.mesh.comm.allreduce(_stop["requested"], op=MPI.LOR):
             raise StopRequested

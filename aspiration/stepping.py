@@ -35,10 +35,10 @@ class StepController:
 
     def succeeded(self, iterations: int) -> None:
         s = self.settings
-        if iterations < s.target_iterations:
+        if iterations <= s.target_iterations:
             self.increment *= s.growth
-        elif iterations > s.target_iterations + 1:
-            self.increment *= max(s.cutback, 0.75)
+        elif iterations > s.target_iterations + 2:
+            self.increment = max(self.increment * max(s.cutback, 0.75), s.min_increment)
 
     def failed(self, tried: float) -> None:
         self.increment = abs(tried) * self.settings.cutback
@@ -82,7 +82,7 @@ class TimeController:
         if self.settings.fixed_step_s is not None:
             self.dt = self.settings.fixed_step_s  # back to the fixed step after a cutback
             return
-        factor = 1.5 if iterations < self.target_iterations else 1.0 if iterations <= self.target_iterations + 1 else 0.7
+        factor = 1.5 if iterations <= self.target_iterations else 1.0 if iterations <= self.target_iterations + 2 else 0.7
         if error is not None:
             ratio = self.settings.stress_tolerance_over_G / max(error, 1e-300)
             factor = min(factor, min(2.0, max(0.25, 0.9 * ratio ** (1 / 3))))
