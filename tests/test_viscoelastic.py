@@ -66,9 +66,11 @@ def test_release_recovers_the_tare_shape(tmp_path):
 
 
 def test_time_integration_converges_at_second_order_on_the_scene(tmp_path):
-    """Fixed steps dt, dt/2, dt/4 on the aspiration scene: L at the end of the hold converges
-    at order 2 (within 0.2). A plain penalty keeps the contact path independent, so the only
-    step dependence left is the time integration."""
+    """Fixed steps dt, dt/2, dt/4 on the aspiration scene (lambda = 2 s, fast creep): L at the
+    end of the hold converges at order 2 (within 0.2). A plain penalty keeps the contact path
+    independent, so the only step dependence left is the time integration. (On
+    examples/creep.yaml itself the time error at the end of a 20 s hold is below 5e-5 Rp even
+    with dt = lambda / 2, under the contact's noise floor, so the order cannot be read there.)"""
     protocol = [{"ramp_to_Pa": 120.0, "over_s": 1.0}, {"hold_s": 4.0}]
     ends = []
     for dt in (0.5, 0.25, 0.125):
