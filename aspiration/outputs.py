@@ -67,11 +67,18 @@ class OutputField:
 
 
 class FieldLog:
-    """fields.xdmf: the quadratic mesh once, then every field at every written state."""
+    """fields.xdmf: the quadratic mesh once (in um, like the displacement, so that ParaView's
+    Warp By Vector needs no scale factor), then every field at every written state."""
 
-    def __init__(self, path: Path, mesh: dolfinx.mesh.Mesh, fields: list[OutputField]):
+    def __init__(self, path: Path, mesh: dolfinx.mesh.Mesh, fields: list[OutputField], length_um: float):
         self._xdmf = XDMFFile(mesh.comm, str(path), "w")
-        self._xdmf.write_mesh(mesh)
+        x = mesh.geometry.x
+        nondimensional = x.copy()
+        x *= length_um
+        try:
+            self._xdmf.write_mesh(mesh)
+        finally:
+            x[:] = nondimensional  # exactly the solver's geometry again
         self._fields = fields
 
     def write(self, t: float) -> None:

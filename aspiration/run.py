@@ -15,6 +15,7 @@ from dolfinx import fem
 from aspiration.config import Hold, Ramp, Scene
 from aspiration.driver import AspirationRun, Equilibrium, RunFailed, State
 from aspiration.geometry import build_geometry
+from aspiration.outline import write_pipette_outline
 from aspiration.outputs import CsvLog, FieldLog, OutputField, versions, write_json
 from aspiration.problem import AspirationProblem, build_problem
 from aspiration.scales import Scales
@@ -101,6 +102,7 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
     comm.barrier()
+    write_pipette_outline(out, scene, comm)
     scales = Scales.of(scene)
     timings: dict[str, float] = {}
 
@@ -118,7 +120,7 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
              counts["dofs"], timings["mesh_s"], timings["jit_s"])
 
     csv_log = CsvLog(out / "aspiration.csv", comm)
-    field_log = FieldLog(out / "fields.xdmf", geometry.mesh, fields) if fields else None
+    field_log = FieldLog(out / "fields.xdmf", geometry.mesh, fields, scales.length_um) if fields else None
     io_seconds = 0.0
 
     def on_state(state: State) -> None:
