@@ -43,6 +43,16 @@ class NeoHookean:
         F = ufl.variable(F)
         return ufl.diff(self.mixed_energy(F, p), F)
 
+    def compressible_energy(self, F) -> ufl.core.expr.Expr:
+        """(S4) as a displacement-only energy, for a solid whose pressure is not an unknown (the
+        skeleton of the biphasic mixture, where p is the fluid pressure). Needs 1/kappa > 0."""
+        J = ufl.det(F)
+        return self.isochoric_energy(F) + (J - 1) ** 2 / (2 * self.inverse_bulk_modulus)
+
+    def compressible_first_piola(self, F) -> ufl.core.expr.Expr:
+        F = ufl.variable(F)
+        return ufl.diff(self.compressible_energy(F), F)
+
     def cauchy_stress(self, F, p) -> ufl.core.expr.Expr:
         """(S4) with kappa (J - 1) replaced by -p: (G / J)(B - J^(2/3) I) - p I."""
         J = ufl.det(F)

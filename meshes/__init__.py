@@ -4,15 +4,19 @@ This package knows nothing of forms or configs: it turns numbers into tagged dol
 """
 
 from meshes.cell import CellMesh, CellPlacement, Tags, cell_in_pipette, place_cell
+from meshes.column import ColumnMesh, ColumnTags, column
 from meshes.shell import ShellMesh, ShellTags, thick_shell
 
 __all__ = [
     "CellMesh",
+    "ColumnMesh",
+    "ColumnTags",
     "CellPlacement",
     "ShellMesh",
     "ShellTags",
     "Tags",
     "cell_in_pipette",
+    "column",
     "place_cell",
     "thick_shell",
 ]
