@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -82,8 +82,31 @@ class ViscoelasticMaterial(NeoHookeanMaterial):
     relaxation_time_s: Positive
 
 
-Material = Annotated[NeoHookeanMaterial | ViscoelasticMaterial, Field(discriminator="model")]
-TIME_DEPENDENT_MODELS = ("viscoelastic",)
+class BiphasicMaterial(NeoHookeanMaterial):
+    """(S8)-(S10): a solid skeleton (S4), or (S6)-(S7) with `solid: viscoelastic`, saturated by
+    a Darcy fluid of permeability k. The skeleton must be compressible (nu < 0.5): the fluid
+    makes the mixture incompressible when it cannot drain."""
+
+    model: Literal["biphasic"]
+    solid: Literal["neo-hookean", "viscoelastic"] = "neo-hookean"
+    permeability_m4_per_Ns: Positive
+    poissons_ratio: Annotated[float, Field(ge=0.0, lt=0.5, allow_inf_nan=False)]
+    beta: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    relaxation_time_s: Positive | None = None
+
+    @model_validator(mode="after")
+    def _solid_keys(self) -> BiphasicMaterial:
+        given = [k for k in ("beta", "relaxation_time_s") if getattr(self, k) is not None]
+        if self.solid == "viscoelastic" and len(given) < 2:
+            missing = " and ".join(k for k in ("beta", "relaxation_time_s") if k not in given)
+            raise ValueError(f"material.solid = 'viscoelastic' needs material.{missing}")
+        if self.solid == "neo-hookean" and given:
+            raise ValueError(f"material.{given[0]} belongs to solid: viscoelastic (the solid here is neo-hookean)")
+        return self
+
+
+Material = Annotated[NeoHookeanMaterial | ViscoelasticMaterial | BiphasicMaterial, Field(discriminator="model")]
+TIME_DEPENDENT_MODELS = ("viscoelastic", "biphasic")
 
 
 class Ramp(Strict):
@@ -109,7 +132,7 @@ Segment = Annotated[
                   custom_error_message="each protocol entry is {ramp_to_Pa, over_s} or {hold_s}"),
 ]
 # Union tags that pydantic puts into error locations; they are not keys a user wrote.
-_UNION_TAGS = {"neo-hookean", "viscoelastic", "ramp", "hold"}
+_UNION_TAGS = {"neo-hookean", "viscoelastic", "biphasic", "ramp", "hold"}
 
 
 class Loading(Strict):
@@ -179,10 +202,19 @@ class TimeSteppingSettings(Strict):
 
     initial_over_relaxation: Annotated[float, Field(gt=0)] = 0.01
     min_over_relaxation: Annotated[float, Field(gt=0)] = 1e-7
-    max_over_relaxation: Annotated[float, Field(gt=0)] = 2.0
+    max_over_relaxation: Annotated[float, Field(gt=0)] = 10.0
     ramp_steps: Annotated[int, Field(ge=1)] = 4
     stress_tolerance_over_G: Positive = 1e-3
+    volume_tolerance: Positive = 3e-3  # local error of J per step (biphasic)
     fixed_step_s: Positive | None = Field(None, description="constant steps (verification); no adaptivity")
+
+
+class DarcySettings(Strict):
+    """Nitsche penalty gamma (times k / h) for the free-surface pressure, and the contact
+    pressure (units of E) over which the surface turns from free (p prescribed) to sealed."""
+
+    nitsche_penalty: Positive = 20.0
+    contact_onset_E: Positive = 0.01
 
 
 class ContactSettings(Strict):
@@ -214,6 +246,7 @@ class SolverSettings(Strict):
     stepping: SteppingSettings = SteppingSettings()
     time_stepping: TimeSteppingSettings = TimeSteppingSettings()
     contact: ContactSettings = ContactSettings()
+    darcy: DarcySettings = DarcySettings()
     seal: SealSettings = SealSettings()
     seating: SeatingSettings = SeatingSettings()
 
@@ -249,7 +282,7 @@ class Scene(Strict):
             raise ValueError(f"loading.protocol is required for material.model = '{self.material.model}' "
                              "(a time-dependent material needs a pressure history, not equilibria)")
         if not timed and self.loading.protocol is not None:
-            raise ValueError("loading.protocol needs a time-dependent material (model: viscoelastic); "
+            raise ValueError("loading.protocol needs a time-dependent material (model: viscoelastic or biphasic); "
                              "for neo-hookean give loading.pressures_Pa")
         for i, t in enumerate(self.output.times_s or []):
             if t > self.loading.duration_s:
@@ -257,12 +290,7 @@ class Scene(Strict):
                                  f"({self.loading.duration_s:g} s)")
         return self
 
-    @field_validator("material", mode="before")
-    @classmethod
-    def _known_model(cls, value: Any) -> Any:
-        if isinstance(value, dict) and value.get("model") == "biphasic":
-            raise ValueError("model 'biphasic' is not available yet in this version: use 'neo-hookean' or 'viscoelastic'")
-        return value
+
 
 
 def parse_scene(data: Any, source: str = "config") -> Scene:

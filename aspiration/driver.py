@@ -29,14 +29,19 @@ from mpi4py import MPI
 from aspiration.config import Ramp, Scene
 from aspiration.newton import NewtonReport, NewtonSolver
 from aspiration.problem import AspirationProblem
-from aspiration.quantities import ContactState, MaxStretch, SurfaceAverage, TipDisplacement, VolumeChange
+from aspiration.quantities import (
+    ContactState,
+    FluidOutflow,
+    MaxStretch,
+    SurfaceAverage,
+    TipDisplacement,
+    VolumeChange,
+)
 from aspiration.scales import Scales
 from aspiration.stepping import StepController, StepTooSmall, TimeController
 
 log = logging.getLogger("aspiration")
 
-RELAXED_STEPS = 1e12  # dt / lambda while seating: the Maxwell mode is fully relaxed
-INSTANT = 1e-8  # dt / lambda of a pressure step with zero ramp time
 MAX_SEAL_RESOLVES = 3
 MAX_UZAWA_PASSES = 2
 
@@ -77,6 +82,8 @@ class State:
     max_stretch: float
     newton: tuple[NewtonReport, ...] = field(repr=False, default=())
     time: float | None = None  # protocol time (s); None in equilibrium runs
+    fluid_outflow: float | None = None  # biphasic: volume / s leaving through the surface (Rp^3 / s, 2 pi dropped)
+    fluid_expelled: float | None = None  # biphasic: its time integral since the tare (Rp^3, 2 pi dropped)
 
 
 class Equilibrium:
@@ -94,6 +101,7 @@ class Equilibrium:
         self.tip = TipDisplacement(problem)
         self.volume = VolumeChange(problem)
         self.stretch = MaxStretch(problem)
+        self.outflow = FluidOutflow(problem) if problem.fluid_outflow is not None else None
         self.max_penetration = scene.solver.contact.max_penetration_over_Rp
         self.augmented = scene.solver.contact.augmented
         self.warned_penetration = False
@@ -194,10 +202,17 @@ class AspirationRun:
         self.states: list[State] = []
         self.markers: list[tuple[str, State]] = []  # (segment end label, state) for summaries
         self._previous: tuple[np.ndarray, float] | None = None  # (state, parameter) before the last step
-        self.stress_error: float | None = None  # local error of the last Maxwell update (G)
+        self.step_factors: list[float] = []  # what the history's error monitors suggest
+        self.expelled = 0.0  # fluid volume expelled since the tare (biphasic), Rp^3 / (2 pi)
 
     def _record(self, reports, requested: bool) -> State:
         eq = self.eq
+        outflow = expelled = None
+        if eq.outflow is not None:
+            outflow = eq.outflow()
+            if self.states:  # backward Euler: the step's volume loss is dt times the end-of-step outflow
+                self.expelled += float(self.problem.history.dt.value) * outflow
+            expelled = self.expelled
         state = State(
             step=self.step,
             suction=float(self.problem.knobs.suction.value),
@@ -210,12 +225,14 @@ class AspirationRun:
             max_stretch=eq.stretch(),
             newton=tuple(reports),
             time=self.time,
+            fluid_outflow=outflow,
+            fluid_expelled=expelled,
         )
         self.states.append(state)
         self.on_state(state)  # outputs see the contact pressure of this state
         eq.accept()
-        if self.problem.maxwell is not None:
-            self.stress_error = self.problem.maxwell.commit(self.problem.w)
+        if self.problem.history is not None:
+            self.step_factors = self.problem.history.commit(self.problem.w)
         self.step += 1
         if self.step > self.scene.solver.stepping.max_states:
             raise RunFailed(f"stalled: {self.step} converged states without finishing the loading (last: L/Rp = "
@@ -227,9 +244,9 @@ class AspirationRun:
 
     def seat(self) -> State:
         knobs, cfg, sc = self.problem.knobs, self.scene.solver.seating, self.scales
-        maxwell = self.problem.maxwell
-        if maxwell is not None:  # relaxed during the tare: the Maxwell mode carries no stress
-            maxwell.dt.value = RELAXED_STEPS * float(maxwell.mode.relaxation_time.value)
+        history = self.problem.history
+        if history is not None:  # the tare is relaxed and drained: the experiments hold it for 60 s
+            history.relax()
         working_penalty = float(knobs.penalty.value)
         knobs.suction.value = sc.stress(self.scene.loading.tare_pressure_Pa)
         knobs.penalty.value = sc.from_E(cfg.soft_penalty_E_per_Rp)
@@ -251,11 +268,11 @@ class AspirationRun:
         if not ok:
             raise RunFailed(f"the tare state did not converge at the working penalty ({rs[-1].reason})")
         self.tare_tip = self.eq.tip()
-        if maxwell is not None:
+        if history is not None:
             self.time = 0.0
         state = self._record(reports, requested=True)
-        if maxwell is not None:
-            maxwell.reset(self.problem.w)
+        if history is not None:
+            history.reset(self.problem.w)
         return state
 
     def load(self) -> None:
@@ -289,16 +306,15 @@ class AspirationRun:
     # -- time protocol ----------------------------------------------------------------------
     def _follow_protocol(self) -> None:
         loading, sc = self.scene.loading, self.scales
-        maxwell = self.problem.maxwell
-        relaxation = float(maxwell.mode.relaxation_time.value)
+        history = self.problem.history
         settings = self.scene.solver.time_stepping
-        clock = TimeController(settings, relaxation, self.scene.solver.stepping.target_iterations)
+        clock = TimeController(settings, history.time_scale_s, self.scene.solver.stepping.target_iterations)
         outputs = sorted(self.scene.output.times_s or [])
         tare = sc.stress(loading.tare_pressure_Pa)
         extra = 0.0  # suction on top of the tare, nondimensional
         for index, segment in enumerate(loading.protocol):
             self._previous = None  # the rate jumps at a segment boundary: no extrapolation across it
-            maxwell.forget_rate()
+            history.forget_rates()
             if isinstance(segment, Ramp) and segment.over_s == 0:
                 self._jump(tare + sc.stress(segment.ramp_to_Pa))
                 extra = sc.stress(segment.ramp_to_Pa)
@@ -317,7 +333,7 @@ class AspirationRun:
             self.markers.append((f"segment {index} end", self.states[-1]))
 
     def _march(self, end: float, suction_at, clock: TimeController, outputs: list[float]) -> None:
-        knobs, maxwell = self.problem.knobs, self.problem.maxwell
+        knobs, history = self.problem.knobs, self.problem.history
         while end - self.time > 1e-12 * max(end, 1.0):
             milestone = min([t for t in outputs if t > self.time + 1e-12] + [end])
             dt = clock.propose(milestone - self.time)
@@ -325,7 +341,7 @@ class AspirationRun:
 
             def set_knobs(t=t_new, dt=dt):
                 knobs.suction.value = suction_at(t)
-                maxwell.dt.value = dt
+                history.dt.value = dt
 
             ok, reports, _ = self._advance(self.time, t_new, set_knobs)
             if not ok:
@@ -333,15 +349,14 @@ class AspirationRun:
                 continue
             self.time = t_new
             state = self._record(reports, requested=any(math.isclose(t_new, t) for t in outputs + [end]))
-            clock.succeeded(state.iterations, self.stress_error)
+            clock.succeeded(state.iterations, self.step_factors)
 
     def _jump(self, target: float) -> None:
         """A pressure step with zero ramp time: the instantaneous response (dt -> 0)."""
-        maxwell = self.problem.maxwell
-        maxwell.dt.value = INSTANT * float(maxwell.mode.relaxation_time.value)
+        self.problem.history.instant()
         self._continue_to(target, StepController.start(self.scene.solver.stepping))
         self._previous = None
-        maxwell.forget_rate()
+        self.problem.history.forget_rates()
 
     # -- one step ---------------------------------------------------------------------------
     def _advance(self, parameter: float, new: float, set_knobs) -> tuple[bool, list[NewtonReport], float | None]:
@@ -349,7 +364,8 @@ class AspirationRun:
         knobs and the state are restored. Returns the predicted L for the error estimate."""
         knobs = self.problem.knobs
         saved_suction = float(knobs.suction.value)
-        saved_dt = None if self.problem.maxwell is None else float(self.problem.maxwell.dt.value)
+        history = self.problem.history
+        saved_dt = None if history is None else float(history.dt.value)
         accepted = self.problem.w.x.array.copy()
         set_knobs()
         predicted = self._predict(parameter, new)
@@ -359,7 +375,7 @@ class AspirationRun:
             self.problem.w.x.scatter_forward()
             knobs.suction.value = saved_suction
             if saved_dt is not None:
-                self.problem.maxwell.dt.value = saved_dt
+                history.dt.value = saved_dt
             return False, reports, None
         self._previous = (accepted, parameter)
         return True, reports, predicted

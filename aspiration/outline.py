@@ -7,7 +7,7 @@ The outline is cut off at a height of HEIGHT_OVER_RP Rp above the mouth.
 
 pipette.csv: columns r_um,z_um, a closed polygon (the first point repeated at the end).
 pipette.vtk: legacy ASCII VTK polydata, one closed polyline, points (r_um, z_um, 0): the same
-coordinate layout as fields.xdmf (r first, z second), but in um rather than units of Rp.
+coordinates as the mesh in fields.xdmf (r first, z second, um), so ParaView overlays them as is.
 """
 
 from __future__ import annotations

@@ -20,6 +20,7 @@ from dolfinx.io import XDMFFile
 CSV_COLUMNS = (
     "step", "time_s", "pressure_Pa", "length_um", "length_over_Rp", "newton_iterations",
     "requested", "penetration_over_Rp", "seal_radius_um", "volume_change", "max_stretch",
+    "fluid_outflow_um3_per_s", "fluid_expelled_um3",
 )
 
 

@@ -12,21 +12,21 @@ import math
 from dataclasses import dataclass
 
 import basix.ufl
-import numpy as np
 import ufl
-from mpi4py import MPI
 
 import dolfinx_solver  # noqa: F401
 from dolfinx import fem
 from petsc4py import PETSc
 
-from aspiration.config import Scene
+from aspiration.config import TIME_DEPENDENT_MODELS, Scene
+from aspiration.history import History, MaxwellHistory, RateMonitor
 from aspiration.geometry import Geometry
 from aspiration.scales import Scales
 from forms.contact import AugmentedLagrangianContact, PipetteProfile
 from forms.equilibrium import mixed_solid_work, stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
-from forms.maxwell import MaxwellMode, local_error
+from forms.maxwell import MaxwellMode
+from forms.biphasic import Darcy, cell_size, free_surface_weight, total_first_piola
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import Seal, angle_of_point, suction_work
 from forms.spring import axial_spring_energy
@@ -45,52 +45,6 @@ class Knobs:
 
 
 @dataclass
-class MaxwellState:
-    """History of the Maxwell mode (S6)-(S7): S_n at the quadrature points, u_n, and dt.
-
-    `commit` makes the accepted state the start of the next step; before the first step after
-    the tare S_n = 0 (the mode is relaxed at the end of the tare) and u_n is the tare state.
-    """
-
-    mode: MaxwellMode
-    pullback: fem.Function  # S_n, in a quadrature space
-    previous_displacement: fem.Function  # u_n
-    dt: fem.Constant  # seconds
-    updated: fem.Expression  # S_{n+1}(u) at the quadrature points
-    stress: ufl.core.expr.Expr  # tau_v(u), Cauchy
-    forcing: fem.Expression  # the step's forcing rate, for the error estimate
-    rate: fem.Function  # its values, same quadrature space as the pullback
-    last_rate: tuple[np.ndarray, float] | None = None  # (rate, dt) of the previous step
-
-    def commit(self, w: fem.Function) -> float | None:
-        """Accept the step; returns the local error estimate of the stress update (units of G),
-        None when the previous step is unknown (after a reset or a segment boundary)."""
-        self.rate.interpolate(self.forcing)
-        owned = self.rate.function_space.dofmap.index_map.size_local * self.rate.function_space.dofmap.index_map_bs
-        rate, dt = self.rate.x.array[:owned].copy(), float(self.dt.value)
-        error = None
-        if self.last_rate is not None:
-            before, dt_before = self.last_rate
-            local = local_error(rate, before, dt, dt_before, float(self.mode.relaxation_time.value))
-            error = self.pullback.function_space.mesh.comm.allreduce(float(local.max()) if local.size else 0.0,
-                                                                    op=MPI.MAX)
-        self.last_rate = (rate, dt)
-        self.pullback.interpolate(self.updated)
-        self.previous_displacement.interpolate(w.sub(0))
-        return error
-
-    def forget_rate(self) -> None:
-        """The forcing rate jumps here (a segment boundary): no estimate across it."""
-        self.last_rate = None
-
-    def reset(self, w: fem.Function) -> None:
-        """Relaxed at the current state: S_n = 0, u_n = u."""
-        self.pullback.x.array[:] = 0.0
-        self.previous_displacement.interpolate(w.sub(0))
-        self.last_rate = None
-
-
-@dataclass
 class AspirationProblem:
     geometry: Geometry
     W: fem.FunctionSpace
@@ -103,7 +57,13 @@ class AspirationProblem:
     residual: ufl.Form
     seating_residual: ufl.Form
     bcs: list
-    maxwell: MaxwellState | None = None  # only viscoelastic scenes carry it
+    history: History | None = None  # time-dependent scenes only
+    darcy: Darcy | None = None  # biphasic scenes only
+    fluid_outflow: ufl.core.expr.Expr | None = None  # outward fluid flux density on the surface (x R ds)
+
+    @property
+    def maxwell(self) -> MaxwellHistory | None:
+        return None if self.history is None else self.history.maxwell
 
     @property
     def displacement(self):
@@ -122,13 +82,20 @@ class AspirationProblem:
         return deformation_gradient(self.displacement, ufl.SpatialCoordinate(self.geometry.mesh))
 
     def elastic_stress(self):
-        return self.material.cauchy_stress(self.deformation_gradient, self.pressure)
+        """The neo-Hookean stress: (S4)/(S5) with the u-p pressure, or the skeleton's (S4)."""
+        F = self.deformation_gradient
+        if self.darcy is not None:
+            return self.material.cauchy_stress(F, -(ufl.det(F) - 1) / self.material.inverse_bulk_modulus)
+        return self.material.cauchy_stress(F, self.pressure)
 
     def cauchy_stress(self):
-        """(S6): the elastic stress plus the Maxwell stress when the scene has one."""
-        if self.maxwell is None:
-            return self.elastic_stress()
-        return self.elastic_stress() + self.maxwell.stress
+        """(S6) and (S8): elastic stress, plus the Maxwell stress, minus the fluid pressure."""
+        sigma = self.elastic_stress()
+        if self.maxwell is not None:
+            sigma = sigma + self.maxwell.stress
+        if self.darcy is not None:
+            sigma = sigma - self.pressure * ufl.Identity(3)
+        return sigma
 
 
 def taylor_hood_space(mesh) -> fem.FunctionSpace:
@@ -177,15 +144,29 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, geometry.placement.touch_point)
 
     dx, ds_contact = geometry.dx, geometry.ds_contact
-    # Internal work, as the variation of the mixed energy: (S4)/(S5) in u and the constraint in p.
-    solid = mixed_solid_work(material, F, p, v, q, X) * dx
     contact_work = ufl.derivative(contact.energy(x) * R * ds_contact, w, ufl.TestFunction(W))
     suction = suction_work(knobs.suction, seal, x, F, v, X, N) * ds_contact
+    history = build_history(scene, geometry, F, constant)
+    maxwell_piola = None
+    if history is not None and history.maxwell is not None:
+        maxwell_piola = history.maxwell.mode.first_piola(maxwell_pullback(history, F), F)
+    darcy = None
+    if scene.material.model == "biphasic":
+        # (S8): the skeleton's (S4) as a displacement-only solid, minus the fluid pressure p
+        darcy = Darcy(constant(permeability(scene)), history.dt)
+        skeleton = material.compressible_first_piola(F)
+        if maxwell_piola is not None:
+            skeleton = skeleton + maxwell_piola
+        solid_piola = total_first_piola(skeleton, F, p)
+        mass, outflow = fluid_work(scene, geometry, darcy, history, contact, seal, knobs, F, p, q, x, X, N, constant)
+        solid = stress_power(solid_piola, v, X) * dx + mass
+    else:
+        outflow = None
+        # the variation of the mixed energy: (S4)/(S5) in u and the constraint in p, (S6) if viscous
+        solid = mixed_solid_work(material, F, p, v, q, X) * dx
+        if maxwell_piola is not None:
+            solid += stress_power(maxwell_piola, v, X) * dx
     residual = solid + contact_work + suction
-    maxwell = None
-    if scene.material.model == "viscoelastic":
-        maxwell = maxwell_state(scene, geometry, u, F, constant)
-        residual += stress_power(maxwell.mode.first_piola(maxwell_pullback(maxwell, F), F), v, X) * dx
     spring = ufl.derivative(axial_spring_energy(knobs.spring, u) * R * geometry.ds_outer, w, ufl.TestFunction(W))
 
     axis = geometry.facet_tags.find(int(Tags.AXIS))
@@ -193,30 +174,80 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     axis_dofs = fem.locate_dofs_topological(radial, mesh.topology.dim - 1, axis)
     bcs = [fem.dirichletbc(PETSc.ScalarType(0.0), axis_dofs, radial)]
     return AspirationProblem(geometry, W, w, knobs, material, contact, multiplier, seal, residual, residual + spring,
-                             bcs, maxwell)
+                             bcs, history, darcy, outflow)
 
 
-def maxwell_pullback(state: MaxwellState, F):
+def maxwell_pullback(history: History, F):
     """S_{n+1} as a function of the current deformation gradient."""
-    X = ufl.SpatialCoordinate(state.previous_displacement.function_space.mesh)
-    F_old = deformation_gradient(state.previous_displacement, X)
-    return state.mode.updated_pullback(state.pullback, F_old, F, state.dt)
+    X = ufl.SpatialCoordinate(history.previous_displacement.function_space.mesh)
+    F_old = deformation_gradient(history.previous_displacement, X)
+    return history.maxwell.mode.updated_pullback(history.maxwell.pullback, F_old, F, history.dt)
 
 
-def maxwell_state(scene: Scene, geometry: Geometry, u, F, constant) -> MaxwellState:
-    mesh = geometry.mesh
-    degree = geometry.quadrature_degree
-    tensor = basix.ufl.quadrature_element(mesh.basix_cell(), value_shape=(3, 3), degree=degree)
-    pullback = fem.Function(fem.functionspace(mesh, tensor), name="maxwell_pullback")
-    previous = fem.Function(fem.functionspace(mesh, ("Lagrange", 2, (2,))), name="previous_displacement")
+def permeability(scene: Scene) -> float:
+    """k G / Rp^2 in 1/s: (S9) with pressures in units of G, lengths of Rp, time in seconds."""
+    scales = Scales.of(scene)
+    rp_m = scales.length_um * 1e-6
+    return scene.material.permeability_m4_per_Ns * scales.stress_Pa / rp_m**2
+
+
+def time_scale_s(scene: Scene) -> float:
+    """The shortest time scale the scene has: lambda, and/or the poroelastic Rp^2 / (H_A k)."""
     mat = scene.material
-    mode = MaxwellMode(constant(mat.beta), constant(mat.relaxation_time_s))  # Gv = beta G, G = 1
-    points = pullback.function_space.element.interpolation_points
-    state = MaxwellState(mode, pullback, previous, constant(mat.relaxation_time_s), None, None, None,
-                         fem.Function(pullback.function_space, name="maxwell_forcing"))
-    S_new = maxwell_pullback(state, F)
-    state.updated = fem.Expression(S_new, points)
-    state.stress = mode.cauchy_stress(S_new, F)
-    F_old = deformation_gradient(previous, ufl.SpatialCoordinate(mesh))
-    state.forcing = fem.Expression(mode.forcing_rate(F_old, F, state.dt), points)
-    return state
+    scales = []
+    if getattr(mat, "relaxation_time_s", None) is not None:
+        scales.append(mat.relaxation_time_s)
+    if mat.model == "biphasic":
+        nu = mat.poissons_ratio
+        aggregate = 2 * (1 + nu) / (3 * (1 - 2 * nu)) + 4 / 3  # H_A / G = (kappa + 4 G / 3) / G
+        scales.append(1 / (aggregate * permeability(scene)))
+    return min(scales)
+
+
+def build_history(scene: Scene, geometry: Geometry, F, constant) -> History | None:
+    """u_n, dt and the Maxwell stress for the time-dependent models; None for elastic scenes."""
+    mat = scene.material
+    if mat.model not in TIME_DEPENDENT_MODELS:
+        return None
+    mesh = geometry.mesh
+    X = ufl.SpatialCoordinate(mesh)
+    previous = fem.Function(fem.functionspace(mesh, ("Lagrange", 2, (2,))), name="previous_displacement")
+    F_old = deformation_gradient(previous, X)
+    tolerances = scene.solver.time_stepping
+    history = History(previous, constant(1.0), time_scale_s(scene))
+    if getattr(mat, "relaxation_time_s", None) is not None:
+        tensor = basix.ufl.quadrature_element(mesh.basix_cell(), value_shape=(3, 3), degree=geometry.quadrature_degree)
+        pullback = fem.Function(fem.functionspace(mesh, tensor), name="maxwell_pullback")
+        points = pullback.function_space.element.interpolation_points
+        mode = MaxwellMode(constant(mat.beta), constant(mat.relaxation_time_s))  # Gv = beta G, G = 1
+        history.maxwell = MaxwellHistory(mode, pullback, None, None)
+        S_new = maxwell_pullback(history, F)
+        history.maxwell.updated = fem.Expression(S_new, points)
+        history.maxwell.stress = mode.cauchy_stress(S_new, F)
+        # exponential midpoint: local error dt^3 |df/dt| / (12 lambda)   (forms.maxwell)
+        history.monitors.append(RateMonitor(
+            fem.Expression(mode.forcing_rate(F_old, F, history.dt), points), pullback.function_space,
+            order=3, coefficient=1 / (12 * mat.relaxation_time_s), tolerance=tolerances.stress_tolerance_over_G))
+    if mat.model == "biphasic":
+        scalar = basix.ufl.quadrature_element(mesh.basix_cell(), value_shape=(), degree=geometry.quadrature_degree)
+        space = fem.functionspace(mesh, scalar)
+        # backward Euler on J: local error dt^2 |J''| / 2
+        history.monitors.append(RateMonitor(
+            fem.Expression((ufl.det(F) - ufl.det(F_old)) / history.dt, space.element.interpolation_points), space,
+            order=2, coefficient=0.5, tolerance=tolerances.volume_tolerance))
+    return history
+
+
+def fluid_work(scene, geometry, darcy, history, contact, seal, knobs, F, p, q, x, X, N, constant):
+    """(S9) with the pressure conditions of spec §4, by Nitsche on the whole outer surface:
+    p = -dp on the lumen side of the seal, 0 on the bath side, no flux where the cell touches
+    the pipette (the weight falls to 0 with the contact pressure). Returns the residual and the
+    outward flux density that makes the discrete mass balance exact (q = 1 in the residual)."""
+    F_old = deformation_gradient(history.previous_displacement, X)
+    penalty = scene.solver.darcy.nitsche_penalty * darcy.permeability / cell_size(geometry.mesh)
+    onset = constant(Scales.of(scene).from_E(scene.solver.darcy.contact_onset_E))
+    weight = free_surface_weight(contact.pressure(x), onset)
+    target = -knobs.suction * seal.lumen_indicator(x)
+    residual = (darcy.mass_balance(F, F_old, p, q, X) * geometry.dx
+                + darcy.nitsche_pressure(F, p, q, target, weight, penalty, N, X) * geometry.ds_outer)
+    return residual, darcy.nitsche_pressure(F, p, 1.0, target, weight, penalty, N, X)

@@ -153,6 +153,22 @@ class SurfaceAverage:
 
 
 @dataclass
+class FluidOutflow:
+    """Outward fluid flux through the cell surface (nondimensional volume per second, 2 pi
+    dropped), as the discrete mass balance sees it: exactly the rate at which the cell loses
+    volume under backward Euler."""
+
+    problem: AspirationProblem
+
+    @cached_property
+    def _form(self):
+        return fem.form(self.problem.fluid_outflow * self.problem.geometry.ds_outer)
+
+    def __call__(self) -> float:
+        return self.problem.geometry.mesh.comm.allreduce(fem.assemble_scalar(self._form))
+
+
+@dataclass
 class VolumeChange:
     """Relative change of cell volume, int (J - 1) R dX / int R dX."""
 
@@ -169,6 +185,11 @@ class VolumeChange:
         comm = self.problem.geometry.mesh.comm
         change, volume = (comm.allreduce(fem.assemble_scalar(f)) for f in self._forms)
         return change / volume
+
+    @cached_property
+    def reference_volume(self) -> float:
+        """int R dX over the half-disk (the undeformed volume / 2 pi, in Rp^3)."""
+        return self.problem.geometry.mesh.comm.allreduce(fem.assemble_scalar(self._forms[1]))
 
 
 @dataclass

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import ufl
 from mpi4py import MPI
 
 import dolfinx_solver  # noqa: F401
@@ -55,19 +57,33 @@ def output_fields(problem: AspirationProblem, eq: Equilibrium, scales: Scales) -
         return OutputField(named(stress_space, name), fem.Expression(expr, stress_space.element.interpolation_points),
                            scales.stress_Pa)
 
+    biphasic = problem.darcy is not None
     fields = [
         OutputField(named(space((2,)), "displacement_um"), problem.w.sub(0), scales.length_um),
-        OutputField(named(space(), "pressure_Pa"), problem.w.sub(1), scales.stress_Pa),
+        OutputField(named(space(), "fluid_pressure_Pa" if biphasic else "pressure_Pa"), problem.w.sub(1),
+                    scales.stress_Pa),
         OutputField(named(space(), "contact_pressure_Pa"), eq.contact.pressure_expression, scales.stress_Pa),
         tensor(problem.cauchy_stress(), "cauchy_stress_Pa"),
     ]
     if problem.maxwell is not None:  # (S6): the total is the sum of these two
         fields += [tensor(problem.elastic_stress(), "elastic_stress_Pa"),
                    tensor(problem.maxwell.stress, "maxwell_stress_Pa")]
+    if biphasic:  # (S10) flux in the current configuration, and the volume ratio J
+        F = problem.deformation_gradient
+        vector, scalar = space((2,)), space()
+        fields += [
+            OutputField(named(vector, "darcy_flux_um_per_s"),
+                        fem.Expression(problem.darcy.current_flux(F, problem.pressure),
+                                       vector.element.interpolation_points), scales.length_um),
+            OutputField(named(scalar, "volume_ratio"),
+                        fem.Expression(ufl.det(F), scalar.element.interpolation_points), 1.0),
+        ]
     return fields
 
 
 def state_row(state: State, scales: Scales) -> dict:
+    volume_um3 = 2 * math.pi * scales.length_um**3  # nondimensional volumes carry R, not 2 pi
+    fluid = state.fluid_outflow is not None
     return {
         "step": state.step,
         "time_s": state.time,  # None (empty) in equilibrium runs
@@ -80,6 +96,8 @@ def state_row(state: State, scales: Scales) -> dict:
         "seal_radius_um": scales.to_um(state.seal_radius),
         "volume_change": state.volume_change,
         "max_stretch": state.max_stretch,
+        "fluid_outflow_um3_per_s": volume_um3 * state.fluid_outflow if fluid else None,
+        "fluid_expelled_um3": volume_um3 * state.fluid_expelled if fluid else None,
     }
 
 

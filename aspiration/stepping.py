@@ -50,13 +50,14 @@ class StepController:
 class TimeController:
     """Time steps of a protocol segment, in seconds.
 
-    The step grows with easy Newton solves and follows the local error estimate of the Maxwell
-    stress update (forms.maxwell.local_error, O(dt^3)), held near `stress_tolerance_over_G`.
+    The step grows with easy Newton solves and follows the factors the history's error
+    monitors suggest (aspiration.history.RateMonitor: the Maxwell stress update, O(dt^3), and
+    the backward Euler volume change, O(dt^2)).
     `restart` at every segment: small after a ramp; `cap` bounds the load increment per step
     within a ramp."""
 
     settings: TimeSteppingSettings
-    relaxation_s: float
+    time_scale_s: float
     target_iterations: int
     dt: float = 0.0
     cap: float = math.inf
@@ -68,28 +69,27 @@ class TimeController:
     def restart(self, cap: float = math.inf) -> None:
         self.cap = cap
         fixed = self.settings.fixed_step_s
-        self.dt = fixed if fixed is not None else min(self.settings.initial_over_relaxation * self.relaxation_s, cap)
+        self.dt = fixed if fixed is not None else min(self.settings.initial_over_relaxation * self.time_scale_s, cap)
 
     def propose(self, remaining: float) -> float:
         if self.settings.fixed_step_s is not None:
             return min(self.dt, remaining)
-        size = min(self.dt, self.cap, self.settings.max_over_relaxation * self.relaxation_s, remaining)
+        size = min(self.dt, self.cap, self.settings.max_over_relaxation * self.time_scale_s, remaining)
         if remaining - size < 0.2 * size:  # no sliver before a milestone
             size = remaining
         return size
 
-    def succeeded(self, iterations: int, error: float | None) -> None:
+    def succeeded(self, iterations: int, error_factors: list[float]) -> None:
         if self.settings.fixed_step_s is not None:
             self.dt = self.settings.fixed_step_s  # back to the fixed step after a cutback
             return
         factor = 1.5 if iterations <= self.target_iterations else 1.0 if iterations <= self.target_iterations + 2 else 0.7
-        if error is not None:
-            ratio = self.settings.stress_tolerance_over_G / max(error, 1e-300)
-            factor = min(factor, min(2.0, max(0.25, 0.9 * ratio ** (1 / 3))))
+        for f in error_factors:
+            factor = min(factor, min(2.0, max(0.25, f)))
         self.dt *= factor
 
     def failed(self, tried: float) -> None:
         self.dt = 0.5 * tried
-        if self.dt < self.settings.min_over_relaxation * self.relaxation_s:
+        if self.dt < self.settings.min_over_relaxation * self.time_scale_s:
             raise StepTooSmall(f"time step {self.dt:.3g} s is below the minimum "
-                               f"{self.settings.min_over_relaxation * self.relaxation_s:.3g} s")
+                               f"{self.settings.min_over_relaxation * self.time_scale_s:.3g} s")

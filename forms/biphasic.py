@@ -60,13 +60,22 @@ class Darcy:
 
     def nitsche_pressure(self, F, p, q, target, weight, penalty, N, X) -> ufl.core.expr.Expr:
         """Facet integrand imposing p = target where weight = 1 (symmetric Nitsche, penalty
-        gamma k / h given as `penalty`); where weight = 0 the outward flux vanishes."""
+        gamma k / h given as `penalty`); where weight = 0 the outward flux vanishes. With q = 1
+        (a number) it is the outward flux through the boundary that the discrete balance sees."""
         Q = self.reference_flux(F, p)
-        Q_test = -self.permeability * ufl.det(F) * inverse_right_cauchy_green_in_plane(F) * in_plane_gradient(q)
+        grad_q = in_plane_gradient(q) if isinstance(q, ufl.core.expr.Expr) else ufl.as_vector([0.0, 0.0])
+        Q_test = -self.permeability * ufl.det(F) * inverse_right_cauchy_green_in_plane(F) * grad_q
         N2 = ufl.as_vector([N[0], N[1]])
         flux_out = ufl.dot(Q, N2)
         # -int (K grad p . n) q = +int (Q . N) q;  -int (K grad q . n)(p - g) = +int (Q_q . N)(p - g)
         return weight * (flux_out * q + ufl.dot(Q_test, N2) * (p - target) + penalty * (p - target) * q) * radius(X)
+
+
+def free_surface_weight(contact_pressure, onset) -> ufl.core.expr.Expr:
+    """1 on the free surface, 0 in contact: a C2 step in the contact pressure over [0, onset]."""
+    from forms.pressure_load import smooth_step
+
+    return 1 - smooth_step(2 * contact_pressure / onset - 1)
 
 
 def total_first_piola(solid_first_piola, F, p) -> ufl.core.expr.Expr:

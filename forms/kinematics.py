@@ -14,12 +14,24 @@ def radius(X) -> ufl.core.expr.Expr:
     return X[0]
 
 
+AXIS_TOLERANCE = 1e-12
+
+
+def hoop_strain(u, X) -> ufl.core.expr.Expr:
+    """u_r / R, and its limit du_r/dr on the axis (u_r = 0 there): quadrature points never sit
+    on the axis, but fields interpolated at the nodes for output do."""
+    R = radius(X)
+    off_axis = ufl.gt(R, AXIS_TOLERANCE)
+    # u enters linearly, outside the conditionals: FFCx cannot factor arguments inside them
+    inverse_radius = ufl.conditional(off_axis, 1 / ufl.max_value(R, AXIS_TOLERANCE), 0.0)
+    on_axis = ufl.conditional(off_axis, 0.0, 1.0)
+    return u[0] * inverse_radius + on_axis * ufl.grad(u)[0, 0]
+
+
 def displacement_gradient(u, X) -> ufl.core.expr.Expr:
     """3x3 grad u in cylindrical coordinates for a torsion-free axisymmetric field."""
     g = ufl.grad(u)
-    return ufl.as_matrix(
-        [[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0], [0.0, 0.0, u[0] / radius(X)]]
-    )
+    return ufl.as_matrix([[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0], [0.0, 0.0, hoop_strain(u, X)]])
 
 
 def deformation_gradient(u, X) -> ufl.core.expr.Expr:

@@ -17,7 +17,7 @@ b = lambda (1 - a) / dt and the forcing rate taken as its midpoint value,
 
 Its local error comes from the change of the forcing rate f within a step: expanding the
 exponential weight, |S_exact - S_{n+1}| ~ dt^3 |df/dt| / (12 lambda), which the driver
-estimates from the rates of two consecutive steps (`local_error`).
+estimates from the rates of two consecutive steps.
 
 Stress relaxation at fixed F is exact (S_{n+1} = a S_n); for dt << lambda, b -> 1 and the mode
 is neo-Hookean with modulus Gv: tau = Gv (B - J^(2/3) I) when J stays 1. S_{n+1} is a UFL
@@ -65,7 +65,3 @@ class MaxwellMode:
         """J tau_v F^-T = J F S: what the Maxwell mode adds to the first Piola stress."""
         return ufl.det(F) * F * S
 
-
-def local_error(rate_now, rate_before, dt_now: float, dt_before: float, relaxation_time: float):
-    """dt^3 |df/dt| / (12 lambda) with df/dt from the forcing rates of two consecutive steps."""
-    return dt_now**3 * abs(rate_now - rate_before) / ((dt_now + dt_before) / 2) / (12 * relaxation_time)

@@ -1,0 +1,7 @@
+# Wrong: the list of pressures is empty.
+cell:     {diameter_um: 13.7}
+pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
+material: {model: neo-hookean, youngs_modulus_Pa: 480.0, poissons_ratio: 0.4}
+loading:  {tare_pressure_Pa: 10.0, pressures_Pa: []}
+mesh:     {element: quadrilateral, mouth_size_over_Rp: 0.05}
+output:   {directory: results/elastic}

@@ -1,0 +1,61 @@
+"""Malformed scenes: `aspirate check` exits 2 with exactly one clear line that names the key.
+
+Each file in tests/data/bad_configs is a full scene (examples/elastic.yaml or
+examples/creep.yaml) with one thing wrong, described in its leading comment.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from aspiration.cli import EXIT_BAD_INPUT, main
+
+BAD_CONFIGS = Path(__file__).resolve().parent / "data" / "bad_configs"
+
+# file -> a substring the one error line must contain (the key path, and for some the hint)
+EXPECTED = {
+    "unknown_section.yaml": "plotting: unknown key",
+    "typo_key.yaml": "mesh.elemnt: unknown key (did you mean 'element'?)",
+    "nu_above_half.yaml": "material.poissons_ratio = 0.7: must be <= 0.5",
+    "nu_negative.yaml": "material.poissons_ratio = -0.2: must be >= 0",
+    "youngs_modulus_negative.yaml": "material.youngs_modulus_Pa = -480.0: must be > 0",
+    "youngs_modulus_string.yaml": "material.youngs_modulus_Pa = '480 Pa': must be a number",
+    "cell_smaller_than_pipette.yaml": "cell.diameter_um = 4 must exceed pipette.inner_diameter_um = 5",
+    "corner_larger_than_wall.yaml": "corner_radius_um = 1.5 must be smaller than wall_thickness_um = 1.25",
+    "zero_wall_thickness.yaml": "pipette.wall_thickness_um = 0.0: must be > 0",
+    "empty_pressures.yaml": "loading.pressures_Pa = []: must not be empty",
+    "pressure_below_tare.yaml": "pressures_Pa[0] = 5 is below tare_pressure_Pa = 10",
+    "pressures_and_protocol.yaml": "give exactly one of loading.pressures_Pa (equilibria) or loading.protocol",
+    "viscoelastic_without_relaxation_time.yaml": "material.relaxation_time_s: required key is missing",
+    "segment_neither_ramp_nor_hold.yaml": "loading.protocol[1]",
+    "negative_hold.yaml": "loading.protocol[1].hold_s = -180.0: must be > 0",
+    "negative_ramp_duration.yaml": "loading.protocol[0].over_s = -0.5: must be >= 0",
+    "output_time_after_protocol.yaml": "output.times_s[1] = 400 is after the end of the protocol (301 s)",
+    "unknown_element.yaml": "mesh.element = 'hexahedron': must be one of",
+    "refinement_too_high.yaml": "mesh.refinement = 9: must be <= 5",
+    "invalid_yaml.yaml": "not valid YAML",
+    "top_level_list.yaml": "the top level must be a mapping",
+    "missing_material.yaml": "material: required key is missing",
+}
+
+
+def test_every_bad_config_has_an_expectation():
+    on_disk = {p.name for p in BAD_CONFIGS.glob("*.yaml")}
+    assert on_disk == set(EXPECTED)
+    for path in BAD_CONFIGS.glob("*.yaml"):
+        assert path.read_text().startswith("# Wrong: "), f"{path.name}: say what is wrong in a leading comment"
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_bad_config_gives_one_line_naming_the_key(name, capsys):
+    path = BAD_CONFIGS / name
+    assert main(["check", str(path)]) == EXIT_BAD_INPUT
+    out, err = capsys.readouterr()
+    assert out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("aspirate: error:"), err
+    assert EXPECTED[name] in lines[0], err
+    assert "Traceback" not in err
