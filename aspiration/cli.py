@@ -32,8 +32,16 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="output directory (overrides output.directory)")
     run.add_argument("--plot", action="store_true", help="write the plots at the end (as aspirate plot)")
     run.add_argument("--force", action="store_true", help="overwrite results already in the output directory")
-    plot = sub.add_parser("plot", help="PNG plots of a results directory")
+    plot = sub.add_parser("plot", help="PNG plots of a results directory: length.png and shapes.png")
     plot.add_argument("results", type=Path)
+    plot.add_argument("--field", metavar="NAME",
+                      help="what colours the cells in shapes.png: an array of fields.xdmf (a tensor as its von "
+                           "Mises stress, a vector as its magnitude) or NAME.COMPONENT (rr, rz, zz, tt; r, z); "
+                           "default cauchy_stress_Pa")
+    plot.add_argument("--times", metavar="T", type=float, nargs="+",
+                      help="the snapshots in shapes.png, by XDMF time (s for protocols, 0, 1, 2, ... for "
+                           "equilibria); default the tare, the end of the first ramp and of the hold after it, "
+                           "or the tare, the middle and the last requested pressure")
     check = sub.add_parser("check", help="validate a scene without solving")
     check.add_argument("config", type=Path)
     for name, what in NOT_YET.items():
@@ -54,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command in NOT_YET:
         return _error(f"'aspirate {args.command}' ({NOT_YET[args.command]}) is not implemented in this version")
     if args.command == "plot":
-        return _plot(args.results)
+        return _plot(args.results, args.field, args.times)
     try:
         scene = load_scene(args.config)
     except ConfigError as exc:
@@ -65,15 +73,22 @@ def main(argv: list[str] | None = None) -> int:
     return _run(scene, args.out or Path(scene.output.directory), args.plot, args.force)
 
 
-def _plot(results: Path) -> int:
+def _plot(results: Path, field: str | None = None, times: list[float] | None = None) -> int:
+    """length.png, then shapes.png. A run without fields (output.fields: false) gets length.png
+    and a notice, unless --field or --times asked for the shapes: then that is an error."""
     from mpi4py import MPI
 
-    from aspiration.plots import ResultsError, plot_length
+    from aspiration.plots import NoFields, ResultsError, plot_length, plot_shapes
 
     if MPI.COMM_WORLD.rank != 0:
         return EXIT_OK
     try:
         _say(f"wrote {plot_length(results)}")
+        _say(f"wrote {plot_shapes(results, field, times)}")
+    except NoFields as exc:
+        if field is not None or times:
+            return _error(f"{exc}: no shapes to draw", EXIT_BAD_INPUT)
+        _say(f"skipped shapes.png: {exc}")
     except ResultsError as exc:
         return _error(str(exc), EXIT_BAD_INPUT)
     return EXIT_OK

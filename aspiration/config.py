@@ -211,10 +211,14 @@ class TimeSteppingSettings(Strict):
 
 class DarcySettings(Strict):
     """Nitsche penalty gamma (times k / h) for the free-surface pressure, and the contact
-    pressure (units of E) over which the surface turns from free (p prescribed) to sealed."""
+    pressure (units of E) over which the surface turns from free (p prescribed) to sealed.
+    lumen_pressure: 'pipette' (spec §4: p = -dp on the lumen side, so fluid seeps through the
+    cell into the pipette) or 'bath' (p = 0 on the whole free surface: no seepage, and the
+    drained limit is the compressible elastic cell; a verification switch)."""
 
     nitsche_penalty: Positive = 20.0
     contact_onset_E: Positive = 0.01
+    lumen_pressure: Literal["pipette", "bath"] = "pipette"
 
 
 class ContactSettings(Strict):

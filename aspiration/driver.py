@@ -120,13 +120,17 @@ class Equilibrium:
         saved_seal = float(knobs.seal_angle.value)
         reports: list[NewtonReport] = []
         uzawa_passes = 0
+        tried_seals: list[float] = []
         for _ in range(MAX_SEAL_RESOLVES + MAX_UZAWA_PASSES + 1):
             report = solver.solve()
             reports.append(report)
             if not report.converged:
                 break
             self.contact.update()
-            if self._seal_needs_resolve(seating):
+            tried_seals.append(float(knobs.seal_angle.value))
+            # while seating the seal only shapes the path: it need not settle on a narrow arc
+            settle = not seating or len(tried_seals) <= MAX_SEAL_RESOLVES
+            if self._seal_needs_resolve(seating, tried_seals) and settle:
                 log.debug("re-solving with the seal at %.2f deg", math.degrees(float(knobs.seal_angle.value)))
                 continue
             if seating or self.penetration_ok():
@@ -141,14 +145,18 @@ class Equilibrium:
                 self.max_penetration)
             self.warned_penetration = True
             return True, reports
+        if reports[-1].converged:
+            log.info("the seal did not settle: it moved between %s deg", ", ".join(
+                f"{math.degrees(a):.2f}" for a in tried_seals[-3:]))
         self.problem.w.x.array[:], self.problem.multiplier.x.array[:] = start
         self.problem.w.x.scatter_forward()
         knobs.seal_angle.value = saved_seal
         return False, reports
 
-    def _seal_needs_resolve(self, seating: bool) -> bool:
+    def _seal_needs_resolve(self, seating: bool, tried: list[float]) -> bool:
         """Move the seal toward the contact centroid, keeping its band inside the contact arc;
-        re-solve if the band used for this solve was not inside the arc."""
+        re-solve if the band used for this solve was not inside the arc. A seal that comes back
+        to one tried before (a 2-cycle: the arc moves with the seal) goes to the middle instead."""
         arc = self.contact.arc()
         if arc is None:
             if seating:
@@ -161,6 +169,8 @@ class Equilibrium:
             new = min(max(centroid, first + half), last - half)
         else:  # the arc is narrower than the band: centre it, nothing better exists
             new = 0.5 * (first + last)
+        if any(abs(new - old) <= 1e-3 * half for old in tried[:-1]):
+            new = 0.5 * (new + used)
         knobs.seal_angle.value = new
         inside = first <= used - half and used + half <= last
         return not inside and abs(new - used) > 1e-3 * half

@@ -1,9 +1,14 @@
-"""PNG plots of a results directory: L/Rp against time or pressure, with (S1)/(S2) overlays."""
+"""PNG plots of a results directory: L/Rp against time or pressure, with (S1)/(S2) overlays
+(length.png), and the deformed cell at a few states (shapes.png, from fields.xdmf)."""
 
 from __future__ import annotations
 
 import csv
 import json
+import logging
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -13,6 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from aspiration.half_space import AVERAGE_CELL, sato_length_over_Rp, theret_length_over_Rp  # noqa: E402
+
+log = logging.getLogger("aspiration")
 
 
 class ResultsError(ValueError):
@@ -73,3 +80,519 @@ def _first_hold(inputs: dict) -> tuple[float | None, float, float]:
         else:
             clock += segment["hold_s"]
     return None, 0.0, 0.0
+
+
+# --- cell-shape snapshots (shapes.png) ------------------------------------------------------
+
+DEFAULT_FIELD = "cauchy_stress_Pa"  # a tensor is drawn as its von Mises equivalent stress
+TENSOR_COMPONENTS = {"rr": 0, "rz": 1, "zr": 3, "zz": 4, "tt": 8}  # (r, z, theta) order, row-major
+VECTOR_COMPONENTS = {"r": 0, "z": 1}
+UNIT_SUFFIXES = {"_um_per_s": "µm/s", "_Pa": "Pa", "_um": "µm", "_s": "s"}  # of the names in fields.xdmf
+ODD_UNDER_MIRROR = {"r", "rz", "zr"}  # change sign in the mirror image r -> -r
+# The P2 cells of fields.xdmf (VTK/XDMF node order: vertices, then edge midpoints, then the
+# centre) cut into linear triangles, so that every node is drawn with its own value.
+SUBTRIANGLES = {
+    "Triangle_6": ((0, 3, 5), (3, 1, 4), (5, 4, 2), (3, 4, 5)),
+    "Quadrilateral_9": ((0, 4, 8), (0, 8, 7), (4, 1, 5), (4, 5, 8),
+                        (8, 5, 2), (8, 2, 6), (7, 8, 6), (7, 6, 3)),
+}
+NODES_PER_CELL = {"Triangle_6": 6, "Quadrilateral_9": 9}
+EDGE_MIDPOINTS = {"Triangle_6": ((3, 0, 1), (4, 1, 2), (5, 2, 0)),
+                  "Quadrilateral_9": ((4, 0, 1), (5, 1, 2), (6, 2, 3), (7, 3, 0))}
+
+
+class NoFields(ResultsError):
+    """The run wrote no fields (output.fields: false)."""
+
+
+@dataclass(frozen=True)
+class _DataItem:
+    text: str
+    shape: tuple[int, ...]
+    format: str
+
+
+@dataclass
+class FieldsFile:
+    """fields.xdmf read without dolfinx: the mesh (coordinates in um) and each function's
+    snapshots, read on demand from the HDF5 file (or inline XML data)."""
+
+    xdmf: Path
+    topology: str  # "Triangle_6" or "Quadrilateral_9"
+    nodes_um: np.ndarray  # (N, 2): r, z
+    cells: np.ndarray  # (C, 6 or 9)
+    series: dict[str, dict[float, _DataItem]]
+
+    @property
+    def times(self) -> list[float]:
+        return sorted({t for snaps in self.series.values() for t in snaps})
+
+    def values(self, name: str, time: float) -> np.ndarray:
+        """The nodal values of `name` at `time`, shape (N, components)."""
+        data = _read_item(self.xdmf.parent, self.series[name][time])
+        return data.reshape(len(data), -1)
+
+
+def _read_item(base: Path, item: _DataItem) -> np.ndarray:
+    if item.format == "XML":
+        return np.array(item.text.split(), dtype=float).reshape(item.shape)
+    if item.format != "HDF":
+        raise ResultsError(f"fields.xdmf: DataItem format {item.format!r} is not supported (HDF or XML)")
+    try:
+        import h5py
+    except ImportError:
+        raise ResultsError("reading fields.h5 needs h5py, which is not installed (pip install h5py)") from None
+
+    filename, _, dataset = item.text.strip().rpartition(":")
+    path = base / filename
+    try:  # locking=False: a run that is still writing the file does not block (or break) us
+        with h5py.File(path, "r", locking=False) as h5:
+            return np.asarray(h5[dataset][...])
+    except (OSError, KeyError) as exc:
+        raise ResultsError(f"{path}: cannot read {dataset} ({exc})") from None
+
+
+def _data_item(element: ET.Element | None, where: str) -> _DataItem:
+    item = None if element is None else element.find("DataItem")
+    if item is None or not (item.text or "").strip():
+        raise ResultsError(f"fields.xdmf: {where} has no DataItem")
+    shape = tuple(int(n) for n in item.get("Dimensions", "").split())
+    return _DataItem(item.text.strip(), shape, item.get("Format", "XML"))
+
+
+def read_fields(directory: Path, summary: dict) -> FieldsFile:
+    """Parse fields.xdmf (as dolfinx writes it: one mesh grid, then one temporal collection per
+    function) and read the mesh. The coordinates are returned in um whether the file stores them
+    in units of Rp or in um: which one is told by the undeformed cell's radius."""
+    xdmf = directory / "fields.xdmf"
+    if not xdmf.exists():
+        if summary.get("inputs", {}).get("output", {}).get("fields") is False:
+            raise NoFields(f"{directory}: no fields were written (the run had output.fields: false)")
+        raise NoFields(f"{directory}: no fields.xdmf here")
+    try:
+        domain = ET.parse(xdmf).getroot().find("Domain")
+    except ET.ParseError as exc:
+        raise ResultsError(f"{xdmf}: not readable XML ({exc}); is the run still writing it?") from None
+    if domain is None:
+        raise ResultsError(f"{xdmf}: no Domain element")
+    mesh, series = None, {}
+    for grid in domain.findall("Grid"):
+        if grid.get("GridType") == "Collection":
+            for snap in grid.findall("Grid"):
+                time, attribute = snap.find("Time"), snap.find("Attribute")
+                if time is None or attribute is None:
+                    continue
+                name = attribute.get("Name", grid.get("Name"))
+                series.setdefault(name, {})[float(time.get("Value"))] = _data_item(attribute, f"field {name}")
+        elif mesh is None and grid.find("Topology") is not None:
+            mesh = grid
+    if mesh is None:
+        raise ResultsError(f"{xdmf}: no mesh grid")
+    topology = mesh.find("Topology")
+    kind = topology.get("TopologyType", "")
+    if kind not in SUBTRIANGLES:
+        raise ResultsError(f"{xdmf}: mesh of {kind or 'unknown'} cells; shapes.png draws Triangle_6 or Quadrilateral_9")
+    cells = _read_item(directory, _data_item(topology, "the topology")).astype(np.int64)
+    cells = cells.reshape(-1, NODES_PER_CELL[kind])
+    nodes = _read_item(directory, _data_item(mesh.find("Geometry"), "the geometry"))
+    nodes = nodes.reshape(len(nodes), -1)[:, :2].astype(float)
+    if "displacement_um" not in series:
+        raise ResultsError(f"{xdmf}: no displacement_um to draw the deformed cell with")
+    _check_node_order(kind, nodes, cells, xdmf)
+    return FieldsFile(xdmf, kind, nodes * _mesh_unit_um(nodes, summary, xdmf), cells, series)
+
+
+def _mesh_unit_um(nodes: np.ndarray, summary: dict, xdmf: Path) -> float:
+    """um per mesh coordinate unit: Rp_um if the mesh is nondimensional (units of Rp), else 1.
+    The undeformed cell is a half-disk on the axis, so its largest r is the cell radius."""
+    try:
+        rp_um = float(summary["scales"]["Rp_um"])
+        cell_um = 0.5 * float(summary["inputs"]["cell"]["diameter_um"])
+    except (KeyError, TypeError, ValueError):
+        raise ResultsError(f"{xdmf.parent}: summary.json lacks scales.Rp_um or the cell diameter "
+                           "(needed to put the mesh in um)") from None
+    r_max = float(nodes[:, 0].max())
+    in_rp, in_um = abs(r_max * rp_um / cell_um - 1), abs(r_max / cell_um - 1)
+    unit = rp_um if in_rp <= in_um else 1.0
+    if min(in_rp, in_um) > 0.05:
+        log.warning("fields.xdmf: mesh radius %.4g matches the cell radius neither in Rp nor in um; assuming %s",
+                    r_max, "Rp" if unit != 1.0 else "um")
+    log.debug("fields.xdmf: mesh coordinates in %s", "units of Rp" if unit != 1.0 else "um")
+    return unit
+
+
+def _check_node_order(kind: str, nodes: np.ndarray, cells: np.ndarray, xdmf: Path) -> None:
+    """Edge nodes must lie near their edge's middle (curved boundary edges a little off)."""
+    for mid, a, b in EDGE_MIDPOINTS[kind]:
+        chord = nodes[cells[:, b]] - nodes[cells[:, a]]
+        off = nodes[cells[:, mid]] - 0.5 * (nodes[cells[:, a]] + nodes[cells[:, b]])
+        if np.any(np.linalg.norm(off, axis=1) > 0.3 * np.linalg.norm(chord, axis=1) + 1e-12):
+            raise ResultsError(f"{xdmf}: {kind} nodes are not in the VTK/XDMF order this plot expects")
+
+
+@dataclass(frozen=True)
+class FieldChoice:
+    """What colours the cell: an array of fields.xdmf, maybe one component of it."""
+
+    name: str
+    component: str | None  # None: a scalar as it is, a vector's magnitude, a tensor's von Mises
+    size: int  # components stored per node
+
+    @property
+    def label(self) -> str:
+        quantity, unit = self.name, ""
+        for suffix, shown in UNIT_SUFFIXES.items():
+            if self.name.endswith(suffix):
+                quantity, unit = self.name[: -len(suffix)], f" ({shown})"
+                break
+        quantity = quantity.replace("_", " ").replace("cauchy", "Cauchy").replace("maxwell", "Maxwell")
+        if self.component is not None:
+            what = f"{quantity}, {self.component.replace('tt', 'θθ')}"
+        elif self.size == 9:
+            what = f"{quantity}, von Mises"
+        elif self.size > 1:
+            what = f"{quantity}, magnitude"
+        else:
+            what = quantity
+        return what + unit
+
+    @property
+    def nonnegative(self) -> bool:
+        """A von Mises stress, a magnitude, a contact pressure: its colour scale starts at 0."""
+        return (self.component is None and self.size > 1) or self.on_surface
+
+    @property
+    def on_surface(self) -> bool:
+        """Nonzero on the cell's surface only: drawn along the outline."""
+        return self.name == "contact_pressure_Pa"
+
+    def values(self, data: np.ndarray) -> np.ndarray:
+        if self.component is not None:
+            return data[:, (TENSOR_COMPONENTS if self.size == 9 else VECTOR_COMPONENTS)[self.component]]
+        if self.size == 1:
+            return data[:, 0]
+        if self.size == 9:  # sqrt(3/2 s:s), s the deviator of the full 3x3 (r, z, theta) stress
+            sigma = data.reshape(-1, 3, 3)
+            s = sigma - np.trace(sigma, axis1=1, axis2=2)[:, None, None] * np.eye(3) / 3
+            return np.sqrt(1.5 * np.einsum("nij,nij->n", s, s))
+        return np.linalg.norm(data[:, :2], axis=1)  # the third component of a 2D vector is 0
+
+    def mirrored(self, values: np.ndarray) -> np.ndarray:
+        """The values of the mirror image r -> -r (radial parts change sign)."""
+        return -values if self.component in ODD_UNDER_MIRROR else values
+
+
+def choose_field(fields: FieldsFile, spec: str | None) -> FieldChoice:
+    """`NAME` (a tensor as von Mises, a vector as magnitude) or `NAME.COMPONENT`: rr, rz, zz, tt
+    of a tensor, r or z of a vector. One-line ResultsError naming the choices otherwise."""
+    spec = spec or (DEFAULT_FIELD if DEFAULT_FIELD in fields.series else "displacement_um")
+    sizes = {name: _size(snaps) for name, snaps in fields.series.items()}
+    name, component = spec, None
+    if spec not in sizes and "." in spec:
+        name, component = spec.rsplit(".", 1)
+    size = sizes.get(name)
+    allowed = (TENSOR_COMPONENTS if size == 9 else VECTOR_COMPONENTS if size in (2, 3) else {})
+    if size is None or (component is not None and component not in allowed):
+        raise ResultsError(f"--field {spec}: fields.xdmf has no such field; choose one of {_choices(sizes)}")
+    return FieldChoice(name, component, size)
+
+
+def _size(snapshots: dict[float, _DataItem]) -> int:
+    shape = next(iter(snapshots.values())).shape
+    return shape[1] if len(shape) > 1 else 1
+
+
+def _choices(sizes: dict[str, int]) -> str:
+    listed = {9: "[.rr|.rz|.zz|.tt]", 2: "[.r|.z]", 3: "[.r|.z]"}
+    return ", ".join(name + listed.get(size, "") for name, size in sorted(sizes.items()))
+
+
+def _fill_axis_nans(values: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Nodal values that are NaN (the stresses on the axis, where u_r/r is 0/0 at the nodes)
+    replaced by the mean over the cells around them, for drawing only."""
+    bad = ~np.isfinite(values)
+    if not bad.any():
+        return values
+    values = values.copy()
+    cell_values = values[cells]
+    ok = np.isfinite(cell_values)
+    count = ok.sum(axis=1)
+    means = np.where(count > 0, np.where(ok, cell_values, 0.0).sum(axis=1) / np.maximum(count, 1), 0.0)
+    total, weight = np.zeros(len(values)), np.zeros(len(values))
+    np.add.at(total, cells, np.broadcast_to(means[:, None], cells.shape))
+    np.add.at(weight, cells, np.broadcast_to((count > 0)[:, None].astype(float), cells.shape))
+    fill = bad & (weight > 0)
+    values[fill] = total[fill] / weight[fill]
+    log.debug("shapes: %d NaN nodal values (on the axis) drawn as their neighbours' mean", int(bad.sum()))
+    return values
+
+
+def _matching_time(t: float, available: list[float]) -> float | None:
+    best = min(available, key=lambda a: abs(a - t))
+    return best if abs(best - t) <= 1e-6 * max(1.0, abs(t)) else None
+
+
+def default_times(available: list[float], inputs: dict) -> list[float]:
+    """The tare (0), then for protocols the end of the first ramp and of the hold after it, for
+    equilibria the middle and the last requested pressure (XDMF time k is the k-th of them);
+    a run that stopped early shows its last snapshot instead of the ones it did not reach."""
+    loading = inputs.get("loading", {})
+    wanted = [0.0]
+    if loading.get("protocol"):
+        clock, ramp_end = 0.0, None
+        for segment in loading["protocol"]:
+            clock += segment.get("over_s", segment.get("hold_s", 0.0))
+            if ramp_end is None and "ramp_to_Pa" in segment:
+                ramp_end = clock
+                wanted.append(clock)
+            elif ramp_end is not None and "hold_s" in segment:
+                wanted.append(clock)
+                break
+    else:
+        n = len(loading.get("pressures_Pa") or [])
+        wanted += [float((n - 1) // 2 + 1), float(n)] if n else []
+    chosen = [m for t in wanted if (m := _matching_time(t, available)) is not None]
+    if len(chosen) < len(wanted) and available[-1] not in chosen:
+        chosen.append(available[-1])
+    return sorted(set(chosen))
+
+
+@dataclass
+class _Panel:
+    points: np.ndarray  # (2N, 2) deformed r, z in um: the nodes, then their mirror images
+    cells: np.ndarray  # (2C, 6 or 9) the P2 cells of both halves
+    values: np.ndarray  # (2N,)
+    title: str
+
+
+def plot_shapes(directory: Path, field: str | None = None, times: list[float] | None = None,
+                out: Path | None = None) -> Path:
+    """shapes.png: the deformed cell and the pipette wall in the r-z plane (mirrored about the
+    axis) at a few states, side by side on the same axes, coloured by one field."""
+    columns, summary = read_results(directory)
+    fields = read_fields(directory, summary)
+    choice = choose_field(fields, field)
+    available = [t for t in fields.times if t in fields.series["displacement_um"] and t in fields.series[choice.name]]
+    if not available:
+        raise ResultsError(f"{fields.xdmf}: no snapshot holds both displacement_um and {choice.name}")
+    if times:
+        chosen = []
+        for t in times:
+            if (m := _matching_time(t, available)) is None:
+                raise ResultsError(f"--times {t:g}: fields.xdmf has no snapshot then "
+                                   f"(it has {', '.join(f'{a:g}' for a in available)})")
+            chosen.append(m)
+    else:
+        chosen = default_times(available, summary.get("inputs", {}))
+    n = len(fields.nodes_um)
+    panels = []
+    for t in chosen:
+        x = fields.nodes_um + fields.values("displacement_um", t)[:, :2]
+        v = _fill_axis_nans(choice.values(fields.values(choice.name, t)), fields.cells)
+        panels.append(_Panel(np.vstack([x, x * (-1.0, 1.0)]), np.vstack([fields.cells, fields.cells + n]),
+                             np.concatenate([v, choice.mirrored(v)]), _state_title(t, columns, summary)))
+    wall = _pipette_wall_um(summary)
+    path = out or directory / "shapes.png"
+    *clim, extend, cmap = _colour_scale(panels, fields.topology, choice)
+    _draw(panels, fields.topology, wall, _limits(panels, wall, summary), tuple(clim), extend, cmap, choice, path)
+    return path
+
+
+def _state_title(t: float, columns: dict[str, np.ndarray], summary: dict) -> str:
+    """'tare' or the suction and L of the requested CSV row written with that snapshot."""
+    requested = np.flatnonzero(columns["requested"] == 1)
+    protocol = bool(summary.get("inputs", {}).get("loading", {}).get("protocol"))
+    if protocol:
+        row = requested[np.argmin(np.abs(columns["time_s"][requested] - t))] if len(requested) else None
+    else:
+        row = requested[round(t)] if 0 <= round(t) < len(requested) else None
+    when = f"t = {t:g} s" if protocol else ""
+    if row is None:
+        return when or f"state {t:g}"
+    p, L = columns["pressure_Pa"][row], columns["length_um"][row]
+    what = f"tare, suction {p:g} Pa" if t == 0 else f"suction {p:g} Pa, L = {L:.2f} µm"
+    return f"{when}: {what}" if when else what
+
+
+def _pipette_wall_um(summary: dict) -> np.ndarray:
+    """The wall section at r > 0 as a closed polygon (r, z) in um, cut at a height far above
+    any plot: down the bore, around the mouth fillet, out along the end face, up the outside."""
+    pipette = summary.get("inputs", {}).get("pipette", {})
+    rp = float(summary["scales"]["Rp_um"])
+    wall = pipette.get("wall_thickness_um") or 0.5 * rp  # the defaults of config.Pipette
+    rf = pipette.get("corner_radius_um")
+    rf = 0.15 * rp if rf is None else rf
+    top = 100.0 * rp
+    angles = np.linspace(math.pi, 1.5 * math.pi, 33)
+    fillet = np.column_stack([rp + rf + rf * np.cos(angles), rf + rf * np.sin(angles)])
+    return np.vstack([[rp, top], fillet, [rp + wall, 0.0], [rp + wall, top]])
+
+
+def _limits(panels: list[_Panel], wall: np.ndarray, summary: dict) -> tuple[float, float, float, float]:
+    """(r_min, r_max, z_min, z_max) in um, the same for every panel: the whole cell at every
+    state shown, the wall, and some of the bore above the highest tip."""
+    rp = float(summary["scales"]["Rp_um"])
+    points = np.vstack([p.points for p in panels])
+    half = 1.05 * max(np.abs(points[:, 0]).max(), wall[:, 0].max())
+    span = points[:, 1].max() - points[:, 1].min()
+    return -half, half, points[:, 1].min() - 0.04 * span, max(points[:, 1].max() + 0.6 * rp, 1.2 * rp)
+
+
+AREA_QUANTILE = 0.995  # the colour scale ends here (by cell area) when a few peaks lie far above it
+
+
+def _colour_scale(panels: list[_Panel], topology: str, choice: FieldChoice) -> tuple[float, float, str, str]:
+    """(low, high, colour bar `extend`, colour map), shared by all panels: a diverging map about
+    0 for a field of both signs, else a sequential one. The contact corner concentrates stress in
+    a spot of a few nodes far above the rest of the cell: the scale then stops at the magnitude
+    exceeded on only 0.5% of the drawn area, and the colour bar shows an arrow."""
+    values, weights = [], []
+    for panel in panels:
+        sub = panel.cells[:, np.array(SUBTRIANGLES[topology])].reshape(-1, 3)
+        a, b, c = (panel.points[sub[:, k]] for k in range(3))
+        area = 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+        weight = np.zeros(len(panel.values))
+        np.add.at(weight, sub, np.repeat(area[:, None] / 3, 3, axis=1))
+        values.append(panel.values)
+        weights.append(weight)
+    values, weights = np.concatenate(values), np.concatenate(weights)
+    finite = np.isfinite(values)
+    values, weights = values[finite], weights[finite]
+    if not len(values):
+        return 0.0, 1.0, "neither", "viridis"
+    lo, hi = float(values.min()), float(values.max())
+    if not choice.on_surface and weights.sum() > 0:  # a surface field has no area: its peaks are the picture
+        order = np.argsort(np.abs(values))
+        cumulative = np.cumsum(weights[order]) / weights.sum()
+        cap = float(np.abs(values[order][min(np.searchsorted(cumulative, AREA_QUANTILE), len(order) - 1)]))
+        if cap < 0.67 * max(-lo, hi):
+            lo, hi = max(lo, -cap), min(hi, cap)
+    extend = {(True, True): "both", (True, False): "min", (False, True): "max"}.get(
+        (lo > values.min(), hi < values.max()), "neither")
+    if lo < 0 < hi and min(-lo, hi) > 0.05 * max(-lo, hi):
+        bound = max(-lo, hi)
+        return -bound, bound, extend, "coolwarm"
+    if choice.nonnegative:
+        lo = 0.0
+    return lo, (hi if hi > lo else lo + max(abs(lo), 1.0) * 1e-3), extend, "viridis"
+
+
+def _draw(panels: list[_Panel], topology: str, wall: np.ndarray, limits, clim, extend: str, cmap: str,
+          choice: FieldChoice, path: Path) -> None:
+    """The cells are pictures rendered offscreen by pyvista from the quadratic cells themselves
+    (VTK subdivides them, so the curved boundary and the P2 field show as they are); where VTK
+    cannot render (no EGL or OSMesa library), matplotlib draws the cells' straight sub-triangles
+    instead. matplotlib lays out the panels, the axes in um, the wall, the outline and the colour
+    bar in either case: VTK's own 2D axes (cube axes) label only some subplots, at unround ticks."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import ListedColormap, Normalize
+    from matplotlib.patches import Polygon
+
+    r0, r1, z0, z1 = limits
+    panel_in = 3.4
+    size = (panel_in * len(panels) + 1.2, panel_in * (z1 - z0) / (r1 - r0) + 1.0)
+    fig, axes = plt.subplots(1, len(panels), figsize=size, sharex=True, sharey=True, constrained_layout=True,
+                             squeeze=False)
+    try:
+        images = _pyvista_images(panels, topology, limits, clim, None if choice.on_surface else cmap,
+                                 width_px=int(2 * 150 * panel_in))
+    except Exception as exc:  # noqa: BLE001 - whatever stops VTK here, the picture can still be drawn
+        log.warning("shapes.png: pyvista could not render offscreen (%s: %s); drawing with matplotlib",
+                    type(exc).__name__, exc)
+        images = None
+    for i, (ax, panel) in enumerate(zip(axes[0], panels)):
+        if images is not None:
+            ax.imshow(images[i], extent=(r0, r1, z0, z1), origin="upper", interpolation="antialiased", zorder=1)
+        else:
+            import matplotlib.tri as mtri
+
+            sub = panel.cells[:, np.array(SUBTRIANGLES[topology])].reshape(-1, 3)
+            mesh = mtri.Triangulation(panel.points[:, 0], panel.points[:, 1], sub)
+            if choice.on_surface:
+                ax.tripcolor(mesh, facecolors=np.zeros(len(sub)), cmap=ListedColormap([CELL_GREY]), zorder=1)
+            else:
+                ax.tripcolor(mesh, np.nan_to_num(panel.values, nan=clim[0]), shading="gouraud", cmap=cmap,
+                             vmin=clim[0], vmax=clim[1], rasterized=True, zorder=1)
+        segments, values = _outline(panel, topology)
+        if choice.on_surface:  # above the wall: that is where the contact is
+            ax.add_collection(LineCollection(segments, array=values, cmap=cmap, norm=Normalize(*clim), lw=3.5,
+                                             capstyle="round", zorder=4))
+        else:
+            ax.add_collection(LineCollection(segments, colors="black", lw=0.8, zorder=2))
+        for side in (1.0, -1.0):
+            ax.add_patch(Polygon(np.column_stack([side * wall[:, 0], wall[:, 1]]), closed=True, zorder=3,
+                                 facecolor="#b4b4b4", edgecolor="black", lw=1.0))
+        ax.axvline(0.0, color="0.35", lw=0.6, ls=(0, (6, 4)), zorder=2)
+        ax.set(xlim=(r0, r1), ylim=(z0, z1), aspect="equal", xlabel="r (µm)")
+        ax.set_title(panel.title, fontsize=9)
+    axes[0, 0].set_ylabel("z (µm)")
+    fig.colorbar(ScalarMappable(Normalize(*clim), cmap), ax=axes[0].tolist(), label=choice.label, shrink=0.85,
+                 extend=extend)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def _outline(panel: _Panel, topology: str, pieces: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """The cell's surface, axis left out, as straight segments along each quadratic edge (its
+    P2 interpolation sampled `pieces` times) with the value at each segment's middle: (S, 2, 2)
+    and (S,)."""
+    triples = panel.cells[:, np.array(EDGE_MIDPOINTS[topology])][..., [1, 0, 2]].reshape(-1, 3)  # (a, mid, b)
+    ends = np.sort(triples[:, [0, 2]], axis=1)
+    _, first, count = np.unique(ends, axis=0, return_index=True, return_counts=True)
+    edges = triples[first[count == 1]]
+    r = np.abs(panel.points[:, 0])
+    edges = edges[~((r[edges[:, 0]] < 1e-9 * r.max()) & (r[edges[:, 2]] < 1e-9 * r.max()))]
+    s = np.linspace(0.0, 1.0, pieces + 1)
+    points = np.einsum("sk,ekd->esd", _edge_basis(s), panel.points[edges])  # (E, pieces + 1, 2)
+    values = np.einsum("sk,ek->es", _edge_basis((s[:-1] + s[1:]) / 2), panel.values[edges])
+    segments = np.stack([points[:, :-1], points[:, 1:]], axis=2)  # (E, pieces, 2, 2)
+    return segments.reshape(-1, 2, 2), values.ravel()
+
+
+def _edge_basis(s: np.ndarray) -> np.ndarray:
+    """The quadratic Lagrange basis of an edge (end a, middle, end b) at s in [0, 1]."""
+    return np.column_stack([(1 - s) * (1 - 2 * s), 4 * s * (1 - s), s * (2 * s - 1)])
+
+
+CELL_GREY = "#e4e4e4"
+VTK_CELL_TYPES = {"Triangle_6": 22, "Quadrilateral_9": 28}  # VTK_QUADRATIC_TRIANGLE, VTK_BIQUADRATIC_QUAD
+
+
+def _pyvista_images(panels: list[_Panel], topology: str, limits, clim, cmap: str | None,
+                    width_px: int) -> list[np.ndarray]:
+    """One RGBA picture per panel of exactly the window `limits` (transparent around the cell);
+    cmap None: the cell in plain grey."""
+    from vtkmodules.vtkCommonCore import vtkLogger
+
+    # Without a display, VTK first tries X and says so on stderr, then renders through EGL.
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+    import pyvista as pv
+
+    r0, r1, z0, z1 = limits
+    height_px = round(width_px * (z1 - z0) / (r1 - r0))
+    plotter = pv.Plotter(off_screen=True, window_size=(width_px, height_px))
+    images = []
+    try:
+        for panel in panels:
+            plotter.clear_actors()
+            cells = np.column_stack([np.full(len(panel.cells), panel.cells.shape[1]), panel.cells]).ravel()
+            grid = pv.UnstructuredGrid(cells, np.full(len(panel.cells), VTK_CELL_TYPES[topology], np.uint8),
+                                       np.column_stack([panel.points, np.zeros(len(panel.points))]))
+            grid.point_data["value"] = panel.values
+            surface = grid.extract_surface(nonlinear_subdivision=3, algorithm="dataset_surface")
+            if cmap is None:
+                plotter.add_mesh(surface, color=CELL_GREY, lighting=False)
+            else:
+                plotter.add_mesh(surface, scalars="value", cmap=cmap, clim=clim, show_scalar_bar=False,
+                                 interpolate_before_map=True, lighting=False, nan_color="lightgrey")
+            camera = plotter.camera
+            camera.parallel_projection = True
+            centre = (0.5 * (r0 + r1), 0.5 * (z0 + z1))
+            camera.focal_point, camera.position, camera.up = (*centre, 0.0), (*centre, 10.0 * (r1 - r0)), (0, 1, 0)
+            camera.parallel_scale = 0.5 * (z1 - z0)  # half the picture's height, in um
+            plotter.renderer.ResetCameraClippingRange()
+            images.append(np.asarray(plotter.screenshot(transparent_background=True, return_img=True)))
+    finally:
+        plotter.close()
+    return images

@@ -247,7 +247,11 @@ def fluid_work(scene, geometry, darcy, history, contact, seal, knobs, F, p, q, x
     penalty = scene.solver.darcy.nitsche_penalty * darcy.permeability / cell_size(geometry.mesh)
     onset = constant(Scales.of(scene).from_E(scene.solver.darcy.contact_onset_E))
     weight = free_surface_weight(contact.pressure(x), onset)
-    target = -knobs.suction * seal.lumen_indicator(x)
-    residual = (darcy.mass_balance(F, F_old, p, q, X) * geometry.dx
-                + darcy.nitsche_pressure(F, p, q, target, weight, penalty, N, X) * geometry.ds_outer)
+    target = -knobs.suction * seal.lumen_indicator(x) if scene.solver.darcy.lumen_pressure == "pipette" else 0.0
+    # Row scaling dt / (1 + dt k) keeps the p-equations O(1) from undrained (dt k << 1: they
+    # read J - J_n + dt k div grad p) to drained (dt k >> 1: div grad p + ...); it does not
+    # change the solution, only the conditioning and what Newton's tolerance measures.
+    scale = history.dt / (1 + history.dt * darcy.permeability)
+    residual = scale * (darcy.mass_balance(F, F_old, p, q, X) * geometry.dx
+                        + darcy.nitsche_pressure(F, p, q, target, weight, penalty, N, X) * geometry.ds_outer)
     return residual, darcy.nitsche_pressure(F, p, 1.0, target, weight, penalty, N, X)

@@ -88,8 +88,13 @@ class TimeController:
             factor = min(factor, min(2.0, max(0.25, f)))
         self.dt *= factor
 
+    @property
+    def minimum(self) -> float:
+        """The smallest step, relative to the time scale or, in a short ramp of a slow
+        material (k -> 0), to the ramp's own step."""
+        return self.settings.min_over_relaxation * min(self.time_scale_s, self.cap)
+
     def failed(self, tried: float) -> None:
         self.dt = 0.5 * tried
-        if self.dt < self.settings.min_over_relaxation * self.time_scale_s:
-            raise StepTooSmall(f"time step {self.dt:.3g} s is below the minimum "
-                               f"{self.settings.min_over_relaxation * self.time_scale_s:.3g} s")
+        if self.dt < self.minimum:
+            raise StepTooSmall(f"time step {self.dt:.3g} s is below the minimum {self.minimum:.3g} s")

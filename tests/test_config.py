@@ -93,3 +93,8 @@ def test_installed_console_script(tmp_path):
     run = subprocess.run([str(exe), "run", str(bad)], capture_output=True, text=True)
     assert run.returncode == EXIT_BAD_INPUT
     assert run.stderr.strip().count("\n") == 0 and "poissons_ratio" in run.stderr
+
+
+@pytest.mark.parametrize("example", sorted(p.name for p in EXAMPLES.glob("*.yaml")))
+def test_every_example_passes_check(example):
+    assert main(["check", str(EXAMPLES / example)]) == 0

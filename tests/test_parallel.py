@@ -77,12 +77,20 @@ def test_mpirun_cli_matches_serial_cli(tmp_path):
     assert lengths("np2") == pytest.approx(lengths("np1"), rel=1e-8, abs=1e-12)
 
 
+PROTOCOL_MATERIALS = {
+    "viscoelastic": {"model": "viscoelastic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, "beta": 1.0,
+                     "relaxation_time_s": 2.0},
+    "biphasic": {"model": "biphasic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4,
+                 "permeability_m4_per_Ns": 7.7e-15},
+}
+
+
 @pytest.mark.mpi
-def test_viscoelastic_creep_is_the_same_on_any_number_of_ranks():
-    material = {"model": "viscoelastic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, "beta": 1.0,
-                "relaxation_time_s": 2.0}
+@pytest.mark.parametrize("model", PROTOCOL_MATERIALS)
+def test_creep_is_the_same_on_any_number_of_ranks(model):
     protocol = [{"ramp_to_Pa": 100.0, "over_s": 0.5}, {"hold_s": 4.0}]
-    data = scene_dict(**{**COARSE, "loading__pressures_Pa": None}, material=material, loading__protocol=protocol)
+    data = scene_dict(**{**COARSE, "loading__pressures_Pa": None}, material=PROTOCOL_MATERIALS[model],
+                      loading__protocol=protocol)
 
     def creep(comm):
         scene = parse_scene(data)
@@ -90,7 +98,7 @@ def test_viscoelastic_creep_is_the_same_on_any_number_of_ranks():
         run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
         run.seat()
         run.load()
-        return [(s.time, s.length) for s in run.states]
+        return [(s.time, s.length, s.volume_change, s.fluid_expelled or 0.0) for s in run.states]
 
     parallel, serial = creep(MPI.COMM_WORLD), creep(MPI.COMM_SELF)
     assert len(parallel) == len(serial)
