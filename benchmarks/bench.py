@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLES = ["elastic", "creep"]
+EXAMPLES = ["elastic", "creep", "biphasic", "biphasic-viscoelastic"]
 LEVELS = [0.1, 0.07, 0.05, 0.035, 0.025]  # mouth size / Rp; bulk = 10x
 FAMILIES = ["triangle", "quadrilateral"]
 

@@ -1,0 +1,22 @@
+"""The README's config reference is the one the schema generates (python -m aspiration.reference)."""
+
+from __future__ import annotations
+
+from aspiration.config import Scene
+from aspiration.reference import BEGIN, END, reference
+from conftest import ROOT
+
+
+def test_readme_config_reference_is_up_to_date():
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split(BEGIN, 1)[1].split(END, 1)[0]
+    assert section.strip() == reference().strip(), "run: python -m aspiration.reference --write README.md"
+
+
+def test_reference_lists_every_key_of_every_section():
+    text = reference()
+    for name, field in Scene.model_fields.items():
+        assert f"`{name}" in text
+    for key in ("material.permeability_m4_per_Ns", "loading.protocol[].hold_s", "solver.darcy.lumen_pressure",
+                "solver.seating.spring_E_per_Rp", "output.times_s"):
+        assert f"`{key}`" in text
