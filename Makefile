@@ -6,7 +6,7 @@ MPIRUN := $(VENV)/bin/mpirun
 # MUMPS/BLAS threads would oversubscribe the two cores under mpirun
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: setup test test-serial test-mpi bench lock clean
+.PHONY: setup test test-serial test-mpi test-hard bench lock clean
 
 setup: $(VENV)/.installed
 
@@ -21,10 +21,14 @@ $(VENV)/.installed: requirements.lock pyproject.toml
 test: test-serial test-mpi
 
 test-serial: setup
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q tests --ignore=tests/hard
+	$(PY) -m pytest -q tests/hard -m ci
+
+test-hard: setup
+	$(PY) -m pytest -q -s tests/hard
 
 test-mpi: setup
-	$(MPIRUN) -n 2 $(PY) -m pytest -q -m mpi -p no:cacheprovider tests
+	$(MPIRUN) -n 2 $(PY) -m pytest -q -m mpi -p no:cacheprovider tests --ignore=tests/hard
 
 bench: setup
 	$(PY) benchmarks/bench.py

@@ -1,0 +1,100 @@
+"""The hard cases of issue 6. Each either converges and passes physical checks, or stops with
+one line naming the state it reached and keeps every finished state on disk. docs/robustness.md
+records how far each gets. `make test-hard` runs them all; CI runs the ones marked `ci`."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from aspiration.config import parse_scene
+from aspiration.run import run_scene
+from conftest import scene_dict
+
+E = 480.0
+ELASTIC = {"model": "neo-hookean", "youngs_modulus_Pa": E, "poissons_ratio": 0.4}
+MAXWELL = {"model": "viscoelastic", "youngs_modulus_Pa": E, "poissons_ratio": 0.4, "beta": 1.0}
+BIPHASIC = {"model": "biphasic", "youngs_modulus_Pa": E, "poissons_ratio": 0.4}
+
+
+def dp(over_E: float) -> float:
+    return over_E * E
+
+
+CASES = {
+    # name: (scene changes, what a converged run must also satisfy)
+    "large aspiration L/Rp >= 3": dict(material=ELASTIC, loading__pressures_Pa=[dp(1.0), dp(2.0), dp(3.0)]),
+    "dp/E = 2": dict(material=ELASTIC, loading__pressures_Pa=[dp(1.0), dp(2.0)]),
+    "nu = 0.5 exactly": dict(material={**ELASTIC, "poissons_ratio": 0.5}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
+    "nu = 0.499": dict(material={**ELASTIC, "poissons_ratio": 0.499}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
+    "Dc/Dp = 1.3": dict(material=ELASTIC, cell__diameter_um=6.5, loading__pressures_Pa=[dp(0.25), dp(0.5)]),
+    "sharp corner rf = 0.02 Rp": dict(material=ELASTIC, pipette__corner_radius_um=0.05,
+                                      loading__pressures_Pa=[dp(0.25), dp(0.5)]),
+    "k = 1e-20": dict(material={**BIPHASIC, "permeability_m4_per_Ns": 1e-20}, loading__pressures_Pa=None,
+                      loading__protocol=[{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 60.0}]),
+    "lambda = 0.01 s, 1 s steps": dict(material={**MAXWELL, "relaxation_time_s": 0.01}, loading__pressures_Pa=None,
+                                       loading__protocol=[{"ramp_to_Pa": 200.0, "over_s": 2.0}, {"hold_s": 10.0}],
+                                       solver__time_stepping={"fixed_step_s": 1.0}),
+    "pressure step, viscoelastic": dict(material={**MAXWELL, "relaxation_time_s": 20.0}, loading__pressures_Pa=None,
+                                        loading__protocol=[{"ramp_to_Pa": 362.0, "over_s": 0.0}, {"hold_s": 20.0}]),
+    "pressure step, biphasic": dict(material={**BIPHASIC, "permeability_m4_per_Ns": 7.7e-15},
+                                    loading__pressures_Pa=None,
+                                    loading__protocol=[{"ramp_to_Pa": 362.0, "over_s": 0.0}, {"hold_s": 5.0}]),
+    "release after a long hold": dict(material={**MAXWELL, "relaxation_time_s": 20.0}, loading__pressures_Pa=None,
+                                      loading__protocol=[{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 180.0},
+                                                         {"ramp_to_Pa": 0.0, "over_s": 0.5}, {"hold_s": 200.0}]),
+}
+CI = {"dp/E = 2", "nu = 0.5 exactly", "Dc/Dp = 1.3", "k = 1e-20", "lambda = 0.01 s, 1 s steps",
+      "pressure step, biphasic"}
+
+
+def _param(name):
+    return pytest.param(name, marks=[pytest.mark.ci] if name in CI else [], id=name.replace(" ", "_"))
+
+
+def rows(directory):
+    with (directory / "aspiration.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def check_physics(result, directory, protocol):
+    """Converged: no penetration beyond the accepted tolerance, a bounded volume, L monotone
+    in a monotone loading (each segment), and finite everywhere."""
+    lengths = np.array([s.length for s in result.states])
+    assert np.all(np.isfinite(lengths))
+    assert max(s.penetration for s in result.states) <= 2e-3  # Rp; the warning threshold is 1e-3
+    assert all(0.5 < 1 + s.volume_change < 1.01 for s in result.states)  # compression at most
+    if protocol is None:
+        assert np.all(np.diff(lengths) > -1e-4)
+
+
+def check_clean_stop(result, directory):
+    """Stopped: one line naming where, and every finished state on disk."""
+    assert result.status == "failed"
+    assert "\n" not in result.message
+    # where it stopped: the state reached, or the seating stage (before any state exists)
+    assert ("L/Rp" in result.message or "stalled" in result.message) if result.states else "seating" in result.message
+    summary = json.loads((directory / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["message"] == result.message
+    on_disk = rows(directory) if (directory / "aspiration.csv").exists() else []
+    assert len(on_disk) == len(result.states)
+
+
+@pytest.mark.hard
+@pytest.mark.parametrize("name", [_param(n) for n in CASES])
+def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
+    changes = CASES[name]
+    data = scene_dict(**{"output__fields": False, **changes})
+    result = run_scene(parse_scene(data), tmp_path)
+    reached = max((s.length for s in result.states), default=0.0)
+    record_property("outcome", f"{result.status}: max L/Rp = {reached:.3f}; {result.message}")
+    print(f"\nHARD {name}: {result.status}, max L/Rp = {reached:.3f}, states = {len(result.states)}; {result.message}")
+    if result.status == "completed":
+        check_physics(result, tmp_path, changes.get("loading__protocol"))
+    else:
+        check_clean_stop(result, tmp_path)
+    if name == "release after a long hold" and result.status == "completed":
+        assert result.states[-1].length < 0.05  # recovers (Rp)
