@@ -6,7 +6,7 @@ MPIRUN := $(VENV)/bin/mpirun
 # MUMPS/BLAS threads would oversubscribe the two cores under mpirun
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: setup test test-serial test-mpi test-hard bench lock clean
+.PHONY: setup test test-serial test-mpi test-hard bench figures lock clean
 
 setup: $(VENV)/.installed
 
@@ -32,6 +32,9 @@ test-mpi: setup
 
 bench: setup
 	$(PY) benchmarks/bench.py
+
+figures: setup
+	$(PY) -m aspiration.figures --out docs/figures
 
 lock: setup
 	$(PY) -m pip freeze --exclude-editable > requirements.lock.new && mv requirements.lock.new requirements.lock
