@@ -237,10 +237,11 @@ default mesh unless stated. The half-space line (S2) has slope 3 Phi / (2 pi) = 
 ![](lengths_dc_dp.png)
 
 L/Rp against dp/E for Dc/Dp = 2, 2.74 and 5, nu = 0.4 (solid) and 0.5 (dashed). Larger cells
-and incompressible cells aspirate less at the same dp/E, and every curve bends away from the
-half-space line: the slope falls as the tongue grows (large strain). Curves end where the
-continuation stopped (docs/robustness.md: incompressible cells crease under the lip near
-dp/E 0.76).
+and incompressible cells aspirate less at the same dp/E. At small dp/E every cell is softer
+than the half-space line (S2), the more so the smaller and the more compressible it is; the
+compressible small cells stay close to straight, while the large incompressible cell stiffens
+as its tongue grows and crosses below (S2) near dp/E 0.6. A curve that ends early is where the
+continuation stopped (docs/robustness.md: incompressible cells crease under the lip).
 
 {dc_dp}
 
