@@ -2,7 +2,10 @@
 
 1. Whole-process wall time of the examples, cold (empty JIT cache) and warm.
 2. Accuracy against cost for the elastic example over mesh levels and both element families:
-   the error of L/Rp against the finest level, the wall time split, dofs and Newton iterations.
+   the error of L/Rp against a Richardson extrapolation of the finest levels, the wall time
+   split (Jacobian and residual assembly, LU, the rest), dofs and Newton iterations.
+3. Time-step levels for the creep and biphasic examples (shortened holds): the max-norm error
+   of L(t) over fixed sample times against the finest level.
 Writes docs/benchmarks.md and docs/benchmarks.png (error against time, Pareto front marked).
 """
 
@@ -45,14 +48,39 @@ def process_times(work: Path) -> list[dict]:
     return rows
 
 
+PETSC_EVENTS = {"jacobian_s": "SNESJacobianEval", "residual_s": "SNESFunctionEval",
+                "factor_s": "PCSetUp", "lu_solve_s": "KSPSolve"}
+
+
+def petsc_times() -> dict[str, float]:
+    """Cumulative seconds in the PETSc events of the Newton solves (logging begun in main)."""
+    from petsc4py import PETSc
+
+    return {key: PETSc.Log.Event(name).getPerfInfo()["time"] for key, name in PETSC_EVENTS.items()}
+
+
+def timed_run(data: dict, out: Path):
+    """run_scene with the wall time and its PETSc split."""
+    from aspiration.config import parse_scene
+    from aspiration.run import run_scene
+
+    before = petsc_times()
+    t0 = time.perf_counter()
+    result = run_scene(parse_scene(data), out)
+    wall = time.perf_counter() - t0
+    split = {k: v - before[k] for k, v in petsc_times().items()}
+    newton = sum(r.iterations for s in result.states for r in s.newton) or 1
+    split["other_s"] = result.timings.get("solve_s", wall) - sum(split.values())
+    split["per_iteration_ms"] = 1e3 * result.timings.get("solve_s", wall) / newton
+    return result, wall, split
+
+
 def accuracy_cost(work: Path) -> list[dict]:
     import logging
 
     import yaml
 
-    from aspiration.config import parse_scene
     from aspiration.logs import configure
-    from aspiration.run import run_scene
 
     configure(logging.ERROR)
     base = yaml.safe_load((ROOT / "examples" / "elastic.yaml").read_text())
@@ -62,19 +90,77 @@ def accuracy_cost(work: Path) -> list[dict]:
             data = yaml.safe_load(yaml.safe_dump(base))
             data["mesh"] = {"element": family, "mouth_size_over_Rp": mouth, "bulk_size_over_Rp": 10 * mouth}
             data["output"] = {"fields": False}
-            t0 = time.perf_counter()
-            result = run_scene(parse_scene(data), work / f"{family}-{mouth}")
-            wall = time.perf_counter() - t0
+            result, wall, split = timed_run(data, work / f"{family}-{mouth}")
             lengths = [s.length for s in result.requested[1:]]
             rows.append({"family": family, "mouth": mouth, "status": result.status, "wall_s": wall,
                          "dofs": result.counts["dofs"], "cells": result.counts["cells"],
                          "newton": sum(s.iterations for s in result.states), "states": len(result.states),
-                         "L": lengths, **{k: v for k, v in result.timings.items()}})
+                         "L": lengths, **{k: v for k, v in result.timings.items()}, **split})
             print(family, mouth, result.status, f"{wall:.1f}s", lengths[-1] if lengths else None, flush=True)
     return rows
 
 
-def write_report(process: list[dict], study: list[dict]) -> None:
+TIME_STUDIES = {  # example: (hold_s, sample times, tolerance key, tolerances; the default second)
+    "creep": (60.0, [0.5, 5.0, 10.0, 20.0, 40.0, 60.5], "stress_tolerance_over_G", [4e-3, 1e-3, 2.5e-4, 6.25e-5]),
+    "biphasic": (10.0, [0.5, 1.0, 2.0, 5.0, 10.5], "volume_tolerance", [1.2e-2, 3e-3, 7.5e-4, 1.9e-4]),
+}
+
+
+def time_levels(work: Path) -> list[dict]:
+    """Each example with a shortened hold over time-tolerance levels; the error is the max over
+    the sample times of |L - L_finest| / L_finest."""
+    import logging
+
+    import yaml
+
+    from aspiration.logs import configure
+
+    configure(logging.ERROR)
+    rows = []
+    for name, (hold, times, key, tolerances) in TIME_STUDIES.items():
+        base = yaml.safe_load((ROOT / "examples" / f"{name}.yaml").read_text())
+        base["loading"]["protocol"] = [base["loading"]["protocol"][0], {"hold_s": hold}]
+        base["output"] = {"fields": False, "times_s": times}
+        runs = []
+        for tol in tolerances:
+            data = yaml.safe_load(yaml.safe_dump(base))
+            data.setdefault("solver", {})["time_stepping"] = {key: tol}
+            result, wall, split = timed_run(data, work / f"time-{name}-{tol:g}")
+            samples = {round(s.time, 9): s.length for s in result.states if s.requested}
+            runs.append({"example": name, "tolerance": tol, "default": tol == tolerances[1], "wall_s": wall,
+                         "states": len(result.states), "status": result.status,
+                         "newton": sum(s.iterations for s in result.states),
+                         "L": [samples.get(round(t, 9)) for t in times], **split})
+            print(name, tol, result.status, f"{wall:.1f}s", flush=True)
+        finest = runs[-1]["L"]
+        for r in runs:
+            ok = r["status"] == "completed" and None not in r["L"] and None not in finest
+            r["error"] = max(abs(a - b) / b for a, b in zip(r["L"], finest)) if ok and r is not runs[-1] else None
+        rows += runs
+    return rows
+
+
+def richardson_reference(study: list[dict], family: str) -> tuple[list[float] | None, float | None, str]:
+    """L at the five pressures extrapolated from the finest three levels of one family; the
+    observed order comes from the last pressure. Falls back to the finest level when the
+    order is outside [0.5, 5] (the contact noise floor dominates)."""
+    import numpy as np
+
+    levels = sorted((r for r in study if r["family"] == family and r["status"] == "completed" and len(r["L"]) == 5),
+                    key=lambda r: -r["mouth"])[-3:]
+    if len(levels) < 3:
+        return None, None, "fewer than three finished levels"
+    (c, m, f) = (np.array(r["L"]) for r in levels)
+    ratio = levels[1]["mouth"] / levels[2]["mouth"]
+    d1, d2 = abs(c[-1] - m[-1]), abs(m[-1] - f[-1])
+    order = float(np.log(d1 / d2) / np.log(ratio)) if d1 > 0 and d2 > 0 else None
+    if order is None or not 0.5 <= order <= 5:
+        return list(f), order, f"finest level (observed order {order} outside [0.5, 5])"
+    return list(f + (f - m) / (ratio**order - 1)), order, f"Richardson from mouth {levels[0]['mouth']:g}, " \
+        f"{levels[1]['mouth']:g}, {levels[2]['mouth']:g} Rp, observed order {order:.2f}"
+
+
+def write_report(process: list[dict], study: list[dict], timing: list[dict]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -82,11 +168,17 @@ def write_report(process: list[dict], study: list[dict]) -> None:
     import numpy as np
 
     done = [r for r in study if r["status"] == "completed" and len(r["L"]) == 5]
-    reference = min((r for r in done if r["family"] == "triangle"), key=lambda r: r["mouth"])
+    reference_L, order, how = richardson_reference(study, "triangle")
+    if reference_L is None:  # fewer than three levels finished: the finest one, and say so
+        finest = min((r for r in done if r["family"] == "triangle"), key=lambda r: r["mouth"])
+        reference_L, how = finest["L"], f"the finest level, mouth {finest['mouth']:g} Rp ({how})"
+    reference = None  # every level gets an error against the extrapolation
     for r in done:
-        r["error"] = max(abs(a - b) / b for a, b in zip(r["L"], reference["L"]))
+        r["error"] = max(abs(a - b) / b for a, b in zip(r["L"], reference_L))
+    quad_L, quad_order, quad_how = richardson_reference(study, "quadrilateral")
+    cross = (max(abs(a - b) / b for a, b in zip(quad_L, reference_L)) if quad_L is not None else None)
     pareto, best = [], np.inf
-    for r in sorted((r for r in done if r is not reference), key=lambda r: r["wall_s"]):
+    for r in sorted(done, key=lambda r: r["wall_s"]):
         if r["error"] < best:
             best = r["error"]
             pareto.append(r)
@@ -125,9 +217,12 @@ def write_report(process: list[dict], study: list[dict]) -> None:
         "",
         "## Accuracy against cost: the elastic example over meshes",
         "",
-        f"Error: the largest relative difference of L/Rp over the five pressures (50-500 Pa) from the finest "
-        f"triangle mesh (mouth {reference['mouth']:g} Rp). All sizes scale together (bulk = 10 x mouth). "
-        "Warm JIT, fields off. The noise floor of the contact treatment is about 1e-3 (docs/verification.md).",
+        f"Error: the largest relative difference of L/Rp over the five pressures (50-500 Pa) from the reference: "
+        f"triangles, {how}. "
+        + (f"The quads' own extrapolation ({quad_how}) differs from it by {cross:.1e}." if cross is not None
+           else f"No independent quad extrapolation ({quad_how})."),
+        "All sizes scale together (bulk = 10 x mouth). Warm JIT, fields off. The noise floor of the contact "
+        "treatment is about 1e-3 (docs/verification.md).",
         "",
         "| family | mouth / Rp | cells | dofs | states | Newton its | wall (s) | error | Pareto |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
@@ -137,10 +232,32 @@ def write_report(process: list[dict], study: list[dict]) -> None:
             lines.append(f"| {r['family']} | {r['mouth']:g} | {r['cells']} | {r['dofs']} | {r['states']} | "
                          f"{r['newton']} | {r['wall_s']:.1f} | did not finish | |")
             continue
-        err = "reference" if r is reference else f"{r['error']:.1e}"
+        err = f"{r['error']:.1e}"
         lines.append(f"| {r['family']} | {r['mouth']:g} | {r['cells']} | {r['dofs']} | {r['states']} | "
                      f"{r['newton']} | {r['wall_s']:.1f} | {err} | {'yes' if r in pareto else ''} |")
-    lines += ["", "![error against time](benchmarks.png)", ""]
+    lines += ["", "![error against time](benchmarks.png)", "",
+              "## Cost per Newton iteration against the degrees of freedom", "",
+              "From PETSc's event log around each run of the mesh study: the Jacobian and residual assembly, the LU "
+              "factorisation (MUMPS, symbolic once, numeric every iteration) and solve; 'other' is the rest of the "
+              "solve time (Python per step, contact and seal updates, quantities, CSV).", "",
+              "| family | dofs | ms / iteration | Jacobian | residual | LU factor | LU solve | other |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in study:
+        total = r.get("solve_s") or 1.0
+        lines.append(f"| {r['family']} | {r['dofs']} | {r['per_iteration_ms']:.1f} | "
+                     + " | ".join(f"{100 * r[k] / total:.0f}%" for k in
+                                  ("jacobian_s", "residual_s", "factor_s", "lu_solve_s", "other_s")) + " |")
+    lines += ["", "## Time-step levels", "",
+              "Each example with a shortened hold, over levels of its local time-error tolerance (the default is "
+              "marked); error: the max over the sample times of the relative difference of L from the finest level.",
+              "", "| example | tolerance | default | states | Newton its | wall (s) | max error of L(t) |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in timing:
+        err = "reference" if r["error"] is None and r["status"] == "completed" else (
+            "did not finish" if r["error"] is None else f"{r['error']:.1e}")
+        lines.append(f"| {r['example']} | {r['tolerance']:g} | {'yes' if r['default'] else ''} | {r['states']} | "
+                     f"{r['newton']} | {r['wall_s']:.1f} | {err} |")
+    lines.append("")
     (ROOT / "docs" / "benchmarks.md").write_text("\n".join(lines))
 
 
@@ -148,8 +265,13 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="aspiration-bench-") as tmp:
         work = Path(tmp)
         process = process_times(work)
+        import dolfinx_solver  # noqa: F401  (before petsc4py)
+        from petsc4py import PETSc
+
+        PETSc.Log.begin()
         study = accuracy_cost(work)
-    write_report(process, study)
+        timing = time_levels(work)
+    write_report(process, study, timing)
     print(f"wrote {ROOT / 'docs' / 'benchmarks.md'}")
     return 0
 
