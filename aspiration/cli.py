@@ -8,6 +8,7 @@ so far are on disk).
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import sys
 from pathlib import Path
@@ -16,9 +17,12 @@ from aspiration.config import ConfigError, load_scene
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 NOT_YET = {
-    "sweep": "parameter sweeps over MPI ranks",
     "fit": "fitting material parameters to measured curves",
-    "table": "correction tables",
+}
+# Subcommands that live in their own module: add_arguments(parser) and main(args) -> exit code
+MODULE_COMMANDS = {
+    "sweep": ("aspiration.sweep", "many scenes over MPI ranks, one CSV row each, resumable"),
+    "table": ("aspiration.table", "the half-space correction table: slope of L/Rp against dp/E over nu and Dc/Dp"),
 }
 
 
@@ -44,6 +48,8 @@ def _parser() -> argparse.ArgumentParser:
                            "or the tare, the middle and the last requested pressure")
     check = sub.add_parser("check", help="validate a scene without solving")
     check.add_argument("config", type=Path)
+    for name, (module, what) in MODULE_COMMANDS.items():
+        importlib.import_module(module).add_arguments(sub.add_parser(name, help=what))
     for name, what in NOT_YET.items():
         p = sub.add_parser(name, help=f"not available yet: {what}")
         p.add_argument("args", nargs="*")
@@ -61,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     configure(logging.DEBUG if args.verbose else logging.ERROR if args.quiet else logging.INFO)
     if args.command in NOT_YET:
         return _error(f"'aspirate {args.command}' ({NOT_YET[args.command]}) is not implemented in this version")
+    if args.command in MODULE_COMMANDS:
+        return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)
     if args.command == "plot":
         return _plot(args.results, args.field, args.times)
     try:

@@ -96,5 +96,9 @@ def test_installed_console_script(tmp_path):
 
 
 @pytest.mark.parametrize("example", sorted(p.name for p in EXAMPLES.glob("*.yaml")))
-def test_every_example_passes_check(example):
-    assert main(["check", str(EXAMPLES / example)]) == 0
+def test_every_example_passes_check(example, tmp_path):
+    path = EXAMPLES / example
+    if "base" in yaml.safe_load(path.read_text()):  # a sweep file: validates every scene it makes
+        assert main(["sweep", str(path), "--check", "--out", str(tmp_path)]) == 0
+    else:
+        assert main(["check", str(path)]) == 0
