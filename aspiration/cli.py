@@ -16,13 +16,12 @@ from pathlib import Path
 from aspiration.config import ConfigError, load_scene
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
-NOT_YET = {
-    "fit": "fitting material parameters to measured curves",
-}
+NOT_YET: dict[str, str] = {}  # subcommands announced but not built: they say so and exit 2
 # Subcommands that live in their own module: add_arguments(parser) and main(args) -> exit code
 MODULE_COMMANDS = {
     "sweep": ("aspiration.sweep", "many scenes over MPI ranks, one CSV row each, resumable"),
     "table": ("aspiration.table", "the half-space correction table: slope of L/Rp against dp/E over nu and Dc/Dp"),
+    "fit": ("aspiration.fit", "fit material parameters to a measured curve (docs/fitting.md)"),
 }
 
 

@@ -245,6 +245,10 @@ class SeatingSettings(Strict):
 
 
 class SolverSettings(Strict):
+    """accuracy: a preset of the mesh and time tolerances (aspiration.presets: fast 2%, default
+    0.5%, reference 0.05% in L, from make bench); keys a scene sets itself win."""
+
+    accuracy: Literal["fast", "default", "reference"] = "default"
     linear_solver: Literal["mumps", "superlu_dist"] = "mumps"
     newton: NewtonSettings = NewtonSettings()
     stepping: SteppingSettings = SteppingSettings()
@@ -261,6 +265,83 @@ class OutputSettings(Strict):
     times_s: list[NonNegative] | None = Field(None, description="times guaranteed a row (protocol runs)")
 
 
+class FitParameter(Strict):
+    """A fitted material parameter: where the search starts and the box it stays in."""
+
+    initial: Annotated[float, Field(allow_inf_nan=False)]
+    bounds: list[Annotated[float, Field(allow_inf_nan=False)]] = Field(description="[lower, upper]")
+
+    @model_validator(mode="after")
+    def _inside_bounds(self) -> FitParameter:
+        if len(self.bounds) != 2 or not self.bounds[0] < self.bounds[1]:
+            raise ValueError(f"bounds = {self.bounds}: give [lower, upper] with lower < upper")
+        lower, upper = self.bounds
+        if not lower <= self.initial <= upper:
+            raise ValueError(f"initial = {self.initial:g} is outside bounds [{lower:g}, {upper:g}]: "
+                             "start inside the box")
+        return self
+
+
+# the lowest bound each fitted parameter admits: moduli and times are positive, beta may reach 0
+FIT_LOWER_LIMITS = {"youngs_modulus_Pa": ("> 0", 0.0, False), "beta": (">= 0", 0.0, True),
+                    "relaxation_time_s": ("> 0", 0.0, False)}
+FIT_MODEL_PARAMETERS = {"neo-hookean": ("youngs_modulus_Pa",),
+                        "viscoelastic": ("youngs_modulus_Pa", "beta", "relaxation_time_s")}
+
+
+class FitParameters(Strict):
+    """The material parameters to fit (at least one); the others keep their material values."""
+
+    youngs_modulus_Pa: FitParameter | None = None
+    beta: FitParameter | None = None
+    relaxation_time_s: FitParameter | None = None
+
+    @model_validator(mode="after")
+    def _some_and_physical(self) -> FitParameters:
+        if not self.fitted:
+            raise ValueError(f"name at least one of {', '.join(FIT_LOWER_LIMITS)}")
+        for name, p in self.fitted.items():
+            text, limit, inclusive = FIT_LOWER_LIMITS[name]
+            if p.bounds[0] < limit or (p.bounds[0] == limit and not inclusive):
+                raise ValueError(f"{name}.bounds = {p.bounds}: the lower bound must be {text}")
+        return self
+
+    @property
+    def fitted(self) -> dict[str, FitParameter]:
+        return {name: getattr(self, name) for name in FIT_LOWER_LIMITS if getattr(self, name) is not None}
+
+
+class FitSettings(Strict):
+    """`aspirate fit`: least squares of the aspiration length against a measured curve
+    (docs/fitting.md). Fitted parameters may be left out of `material`: their initial values
+    stand in there."""
+
+    data: str = Field(description="CSV with time_s,length_um (creep) or pressure_Pa,length_um (equilibria); "
+                                  "a relative path is relative to the config file's folder")
+    parameters: FitParameters
+    derivative_step: Annotated[float, Field(gt=0, le=0.1)] = Field(
+        0.01, description="relative finite-difference step of the parameters that need extra solves")
+    tolerance: Annotated[float, Field(gt=0, lt=1)] = Field(
+        1e-3, description="stop when a step changes the parameters or the cost by less than this, relatively")
+    max_evaluations: Annotated[int, Field(ge=2)] = Field(
+        40, description="residual evaluations per least-squares pass (each new E or beta costs one solve)")
+
+
+def _fitted_into_material(data: Any) -> Any:
+    """Fitted parameters left out of `material` take their initial values there."""
+    if not isinstance(data, dict) or not isinstance(data.get("fit"), dict) or not isinstance(data.get("material"), dict):
+        return data
+    parameters = data["fit"].get("parameters")
+    if not isinstance(parameters, dict):
+        return data
+    material = dict(data["material"])
+    for name, p in parameters.items():  # only the model's own keys: others get their own error later
+        if name in FIT_MODEL_PARAMETERS.get(material.get("model"), ()) and isinstance(p, dict) \
+                and isinstance(p.get("initial"), int | float):
+            material.setdefault(name, p["initial"])
+    return {**data, "material": material}
+
+
 class Scene(Strict):
     cell: Cell
     pipette: Pipette
@@ -269,6 +350,19 @@ class Scene(Strict):
     mesh: MeshSettings = MeshSettings()
     solver: SolverSettings = SolverSettings()
     output: OutputSettings = OutputSettings()
+    fit: FitSettings | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fit_initials(cls, data: Any) -> Any:
+        return _fitted_into_material(data)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _accuracy_preset(cls, data: Any) -> Any:
+        from aspiration.presets import apply_preset
+
+        return apply_preset(data)
 
     @model_validator(mode="after")
     def _cell_larger_than_pipette(self) -> Scene:
@@ -292,6 +386,28 @@ class Scene(Strict):
             if t > self.loading.duration_s:
                 raise ValueError(f"output.times_s[{i}] = {t:g} is after the end of the protocol "
                                  f"({self.loading.duration_s:g} s)")
+        return self
+
+    @model_validator(mode="after")
+    def _fit_fits_model(self) -> Scene:
+        if self.fit is None:
+            return self
+        model = self.material.model
+        allowed = FIT_MODEL_PARAMETERS.get(model)
+        if allowed is None:
+            raise ValueError(f"fit: material.model = '{model}' cannot be fitted yet; fit supports "
+                             f"{' and '.join(FIT_MODEL_PARAMETERS)}")
+        for name in self.fit.parameters.fitted:
+            if name not in allowed:
+                raise ValueError(f"fit.parameters.{name}: material.model = '{model}' has no {name}; "
+                                 f"fit {', '.join(allowed)}")
+        protocol = self.loading.protocol
+        if protocol is not None and not (len(protocol) == 2 and isinstance(protocol[0], Ramp)
+                                         and isinstance(protocol[1], Hold)):
+            raise ValueError(f"loading.protocol: a creep fit needs one ramp then one hold (got {len(protocol)} "
+                             "segments): the time rescaling of docs/fitting.md holds for a single suction step")
+        if protocol is not None and protocol[0].ramp_to_Pa == 0:
+            raise ValueError("loading.protocol[0].ramp_to_Pa = 0: a creep fit needs a suction step above the tare")
         return self
 
 

@@ -71,9 +71,8 @@ def test_check_accepts_example(capsys):
     assert "ok" in capsys.readouterr().out
 
 
-def test_unavailable_commands_say_so(capsys):
-    assert main(["fit", "x.yaml"]) != 0
-    assert "not implemented in this version" in capsys.readouterr().err
+def test_unknown_commands_are_one_line(capsys):
+    assert main(["fitt", "x.yaml"]) == EXIT_BAD_INPUT
 
 
 def test_installed_console_script(tmp_path):

@@ -1,0 +1,53 @@
+"""Accuracy presets, `solver.accuracy: fast | default | reference` (issue 6).
+
+A preset fills in the mesh and time-tolerance keys a scene does not set itself; keys the
+scene sets win. The values are the cheapest settings that `make bench` (docs/benchmarks.md)
+showed to meet each target on the examples:
+
+- fast, 2%: P2/P1 triangles, mouth 0.07 Rp (the Q2/Q1 quads at 0.07 do not finish the
+  elastic example to dp/E ~ 1), time tolerances 4x looser than the default;
+- default, 0.5%: Q2/Q1 quads, mouth 0.05 Rp, the default time tolerances;
+- reference, 0.05%: P2/P1 triangles, mouth 0.025 Rp (finer quads crease earlier, see
+  docs/robustness.md), time tolerances 16x tighter.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+TARGETS = {"fast": 2e-2, "default": 5e-3, "reference": 5e-4}  # relative error of L
+
+PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "fast": {
+        "mesh": {"element": "triangle", "mouth_size_over_Rp": 0.07, "bulk_size_over_Rp": 0.7},
+        "time_stepping": {"stress_tolerance_over_G": 4e-3, "volume_tolerance": 1.2e-2},
+    },
+    "default": {"mesh": {}, "time_stepping": {}},
+    "reference": {
+        "mesh": {"element": "triangle", "mouth_size_over_Rp": 0.025, "bulk_size_over_Rp": 0.25},
+        "time_stepping": {"stress_tolerance_over_G": 6.25e-5, "volume_tolerance": 1.9e-4},
+    },
+}
+
+
+def apply_preset(data: Any) -> Any:
+    """The raw scene with the preset's values under the keys it leaves unset. Anything that is
+    not a mapping, or an unknown preset name, is passed through for the schema to reject."""
+    if not isinstance(data, dict):
+        return data
+    solver = data.get("solver")
+    name = solver.get("accuracy", "default") if isinstance(solver, dict) else "default"
+    preset = PRESETS.get(name) if isinstance(name, str) else None
+    if not preset:
+        return data
+    data = copy.deepcopy(data)
+    mesh = data.setdefault("mesh", {})
+    if isinstance(mesh, dict):
+        for key, value in preset["mesh"].items():
+            mesh.setdefault(key, value)
+    stepping = data["solver"].setdefault("time_stepping", {}) if isinstance(data.get("solver"), dict) else None
+    if isinstance(stepping, dict):
+        for key, value in preset["time_stepping"].items():
+            stepping.setdefault(key, value)
+    return data

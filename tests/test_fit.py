@@ -1,0 +1,226 @@
+"""aspirate fit: bad data, the two structures it exploits, and recovery of known parameters.
+
+Synthetic data come from the same model and mesh as the fit (full FE solves at the true
+parameters, with the real tare and ramp), plus 1% noise with a fixed seed: this tests the
+optimizer and the structure exploitation, not the model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from mpi4py import MPI
+
+from aspiration import fit
+from aspiration.config import ConfigError, parse_scene
+from aspiration.driver import AspirationRun, Equilibrium
+from aspiration.geometry import build_geometry
+from aspiration.half_space import AVERAGE_CELL, sato_length_over_Rp
+from aspiration.problem import build_problem
+from conftest import EXAMPLES, scene_dict
+
+MESH = {"mesh__mouth_size_over_Rp": 0.07, "mesh__bulk_size_over_Rp": 0.7, "output__fields": False}
+RP_UM = 2.5
+NU = 0.4
+# creep: a short hold and a moderate step keep each solve around a second
+CREEP_STEP_PA, RAMP_S, HOLD_S = 150.0, 0.5, 30.0
+CREEP_TIMES = np.round(np.arange(0.2, HOLD_S + 0.1, 0.2), 10)  # inside the ramp too
+CREEP_TRUE = {"youngs_modulus_Pa": 480.0, "beta": 1.0, "relaxation_time_s": 4.0}
+CREEP_FIT = {"youngs_modulus_Pa": {"initial": 360.0, "bounds": [100.0, 3000.0]},
+             "beta": {"initial": 0.6, "bounds": [0.0, 10.0]},
+             "relaxation_time_s": {"initial": 8.0, "bounds": [0.5, 100.0]}}
+ELASTIC_PRESSURES = [40.0, 80.0, 120.0, 160.0, 200.0]
+ELASTIC_TRUE_E = 480.0
+
+
+def creep_dict(material: dict, fit_section: dict | None = None) -> dict:
+    data = scene_dict(material={"model": "viscoelastic", "poissons_ratio": NU, **material},
+                      loading__pressures_Pa=None,
+                      loading__protocol=[{"ramp_to_Pa": CREEP_STEP_PA, "over_s": RAMP_S}, {"hold_s": HOLD_S}], **MESH)
+    if fit_section is not None:
+        data["fit"] = fit_section
+    return data
+
+
+def elastic_dict(youngs_Pa: float, fit_section: dict | None = None) -> dict:
+    data = scene_dict(material={"model": "neo-hookean", "youngs_modulus_Pa": youngs_Pa, "poissons_ratio": NU},
+                      loading__pressures_Pa=ELASTIC_PRESSURES, **MESH)
+    if fit_section is not None:
+        data["fit"] = fit_section
+    return data
+
+
+def solve(data: dict) -> list:
+    """A full solve as `aspirate run` does it (seated at the real tare), without files."""
+    scene = parse_scene(data)
+    problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
+    run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
+    run.seat()
+    run.load()
+    return run.states
+
+
+def noisy(lengths_um: np.ndarray, seed: int) -> np.ndarray:
+    """1% of the largest length, Gaussian, reproducible."""
+    return lengths_um + 0.01 * lengths_um.max() * np.random.default_rng(seed).standard_normal(lengths_um.size)
+
+
+def write_case(tmp_path, data: dict, header: str, x: np.ndarray, length_um: np.ndarray) -> argparse.Namespace:
+    (tmp_path / "data.csv").write_text(header + "\n" + "".join(f"{a:.10g},{b:.10g}\n" for a, b in zip(x, length_um)))
+    data = {**data, "output": {"directory": str(tmp_path / "out")}}
+    (tmp_path / "fit.yaml").write_text(yaml.safe_dump(data))
+    return argparse.Namespace(config=tmp_path / "fit.yaml", out=None, force=False)
+
+
+# -- input errors: one line, exit 2, no solve -------------------------------------------------
+BAD_DATA = {
+    "missing_column": ("time_s,L_um\n1,0.5\n2,0.6\n", "missing columns: need time_s,length_um"),
+    "non_monotone_time": ("time_s,length_um\n1,0.5\n3,0.6\n2,0.7\n", "line 4: time_s = 2 does not increase"),
+    "negative_length": ("time_s,length_um\n1,0.5\n2,-0.1\n3,0.7\n", "line 3: length_um = -0.1 is negative"),
+    "empty": ("", "empty file"),
+    "header_only": ("time_s,length_um\n", "no rows below the header"),
+    "not_a_number": ("time_s,length_um\n1,0.5\n2,abc\n3,0.7\n", "line 3: length_um = 'abc' is not a number"),
+    "after_protocol": ("time_s,length_um\n1,0.5\n2,0.6\n3,0.6\n40,0.7\n", "time_s = 40 in"),
+    "equilibria_for_creep_model": ("pressure_Pa,length_um\n50,0.5\n60,0.6\n70,0.7\n80,0.8\n",
+                                   "holds equilibria (pressure_Pa) but material.model = 'viscoelastic'"),
+}
+
+
+@pytest.mark.parametrize("case", BAD_DATA)
+def test_bad_data_file_is_one_line_and_exit_2(tmp_path, capsys, case):
+    text, expected = BAD_DATA[case]
+    args = write_case(tmp_path, creep_dict({}, {"data": "data.csv", "parameters": CREEP_FIT}), "", [], [])
+    (tmp_path / "data.csv").write_text(text)
+    assert fit.main(args) == fit.EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("aspirate: error: "), err
+    assert expected in err[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_aspirate_fit_reports_bad_data_without_traceback(tmp_path):
+    args = write_case(tmp_path, creep_dict({}, {"data": "data.csv", "parameters": CREEP_FIT}), "", [], [])
+    (tmp_path / "data.csv").write_text("time_s,length_um\n1,0.5\n0.5,0.6\n")
+    done = subprocess.run([sys.executable, "-m", "aspiration", "fit", str(args.config)], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        f"aspirate: error: {tmp_path / 'data.csv'} line 3: time_s = 0.5 does not increase (the row before has 1): "
+        "give the rows in time order, each time once"]
+
+
+@pytest.mark.parametrize(("change", "expected"), [
+    ({"beta": {"initial": 20.0, "bounds": [0.0, 10.0]}}, "fit.parameters.beta: initial = 20 is outside bounds [0, 10]"),
+    ({"beta": {"initial": 1.0, "bounds": [10.0, 0.0]}}, "fit.parameters.beta: bounds = [10.0, 0.0]: give [lower, upper]"),
+    ({"relaxation_time_s": {"initial": 1.0, "bounds": [0.0, 10.0]}}, "relaxation_time_s.bounds = [0.0, 10.0]: the lower "
+                                                                     "bound must be > 0"),
+    ({"poissons_ratio": {"initial": 0.4, "bounds": [0.0, 0.5]}}, "fit.parameters.poissons_ratio: unknown key"),
+])
+def test_bad_fit_section_is_one_line(change, expected):
+    with pytest.raises(ConfigError) as info:
+        parse_scene(creep_dict({}, {"data": "data.csv", "parameters": {**CREEP_FIT, **change}}))
+    assert "\n" not in str(info.value) and expected in str(info.value)
+
+
+def test_fit_rejects_parameters_the_model_lacks_and_long_protocols():
+    with pytest.raises(ConfigError, match="material.model = 'neo-hookean' has no beta"):
+        parse_scene(elastic_dict(480.0, {"data": "d.csv", "parameters": {"beta": CREEP_FIT["beta"]}}))
+    data = creep_dict({}, {"data": "d.csv", "parameters": CREEP_FIT})
+    data["loading"]["protocol"] += [{"ramp_to_Pa": 0.0, "over_s": 0.5}, {"hold_s": 10.0}]
+    with pytest.raises(ConfigError, match="a creep fit needs one ramp then one hold"):
+        parse_scene(data)
+
+
+def test_example_data_is_the_average_cell_of_S1():
+    data = fit.read_data(EXAMPLES / "data" / "average_chondrocyte.csv")
+    assert data.kind == "creep" and np.array_equal(data.x, np.arange(1.0, 181.0))
+    expected = RP_UM * sato_length_over_Rp(data.x, 362.0, **AVERAGE_CELL)
+    assert np.allclose(data.length_um, expected, atol=1e-6)
+    config = EXAMPLES / "fit-creep.yaml"
+    scene = parse_scene(yaml.safe_load(config.read_text()))
+    fit.check_data(fit.read_data(fit.data_path(config, scene)), scene)
+    assert scene.material.youngs_modulus_Pa == 300.0  # the initial value stands in
+
+
+# -- (a) elastic: one continuation over dp/E gives every E ------------------------------------
+@pytest.fixture(scope="module")
+def elastic_truth() -> np.ndarray:
+    """L/Rp at ELASTIC_PRESSURES for E = 480 Pa, solved directly."""
+    return np.array([s.length for s in solve(elastic_dict(ELASTIC_TRUE_E)) if s.requested][1:])
+
+
+def test_elastic_fit_recovers_E_within_1_percent(tmp_path, elastic_truth):
+    """Also the structure (a): the continuation, read at the true E, matches the direct solve
+    within 1e-3 Rp, the contact's penetration tolerance (measured 4.5e-4 Rp: the two differ in
+    the contact multiplier's history, the direct solve being seated at the real tare; 0.5% of L
+    at the smallest pressure, 0.06% at the largest)."""
+    section = {"data": "data.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0, "bounds": [100.0, 3000.0]}}}
+    measured = noisy(elastic_truth * RP_UM, seed=1)
+    args = write_case(tmp_path, elastic_dict(300.0, section), "pressure_Pa,length_um", np.array(ELASTIC_PRESSURES),
+                      measured)
+    scene, data, _ = fit._inputs(args)
+    model = fit.ElasticModel(scene, data, fit.Solves(scene, MPI.COMM_SELF), [100.0, 3000.0])
+    interpolated = model.lengths({"youngs_modulus_Pa": ELASTIC_TRUE_E})
+    assert np.max(np.abs(interpolated - elastic_truth)) < 1e-3
+    assert fit.main(args) == fit.EXIT_OK
+    result = json.loads((tmp_path / "out" / "fit.json").read_text())
+    E = result["parameters"]["youngs_modulus_Pa"]
+    assert E["value"] == pytest.approx(ELASTIC_TRUE_E, rel=0.01)
+    assert 0 < E["stderr"] < 0.01 * ELASTIC_TRUE_E
+    assert result["check"]["max_error_um"] < 1e-3 * RP_UM
+    assert (tmp_path / "out" / "fit.png").stat().st_size > 10_000
+
+
+# -- (b) viscoelastic: one solve per (E, beta) gives every lambda -----------------------------
+def test_time_rescaling_holds_within_5e_4_Rp_after_the_ramp():
+    """f solved with the ramp r/lambda_a = 0.1 (lambda_a = 5 s) gives L for lambda = 2.5 s and
+    10 s (ramps r/lambda = 0.2 and 0.05) within 5e-4 Rp of solves with their own ramp, from two
+    ramp durations on (measured 2.2e-4 and 1.2e-4 Rp), and within 5e-3 Rp before (2.9e-3 Rp,
+    0.6% of L there). Plain t/lambda is over 5 times further off after the ramp (4.2e-3 and
+    2.4e-3 Rp), 0.11 Rp within it."""
+    scene = parse_scene(creep_dict(CREEP_TRUE, {"data": "d.csv", "parameters": CREEP_FIT}))
+    data = fit.Measured("creep", CREEP_TIMES, np.ones_like(CREEP_TIMES), "synthetic")
+    solves, cache = fit.Solves(scene, MPI.COMM_SELF), {}
+    bounds = {n: p["bounds"] for n, p in CREEP_FIT.items()}
+
+    def model(anchor_s):
+        return fit.CreepModel(scene, data, solves, anchor_s, 0.5, 0.01, bounds, cache)
+
+    anchored, late = model(5.0), CREEP_TIMES >= 2 * RAMP_S
+    for lam in (2.5, 10.0):
+        values = {**CREEP_TRUE, "relaxation_time_s": lam}
+        exact = model(lam).lengths(values)  # anchor = lambda: the ramp is the real one
+        error = np.abs(anchored.lengths(values) - exact)
+        plain = np.abs(anchored.curve(480.0, 1.0)(CREEP_TIMES / lam) - exact)
+        assert error[late].max() < 5e-4
+        assert error[~late].max() < 5e-3
+        assert plain[late].max() > 5 * error[late].max()
+    assert solves.count == 3
+
+
+def test_creep_fit_recovers_E_beta_lambda(tmp_path):
+    """E within 2%, beta and lambda within 5%, from a start 25%, 40% and 100% off."""
+    states = solve(creep_dict(CREEP_TRUE) | {"output": {"fields": False, "times_s": [float(t) for t in CREEP_TIMES]}})
+    lengths = {round(s.time, 9): s.length for s in states if s.requested}
+    truth = np.array([lengths[round(t, 9)] for t in CREEP_TIMES]) * RP_UM
+    args = write_case(tmp_path, creep_dict({}, {"data": "data.csv", "parameters": CREEP_FIT}), "time_s,length_um",
+                      CREEP_TIMES, noisy(truth, seed=2))
+    assert fit.main(args) == fit.EXIT_OK
+    result = json.loads((tmp_path / "out" / "fit.json").read_text())
+    values = {n: p["value"] for n, p in result["parameters"].items()}
+    assert values["youngs_modulus_Pa"] == pytest.approx(CREEP_TRUE["youngs_modulus_Pa"], rel=0.02)
+    assert values["beta"] == pytest.approx(CREEP_TRUE["beta"], rel=0.05)
+    assert values["relaxation_time_s"] == pytest.approx(CREEP_TRUE["relaxation_time_s"], rel=0.05)
+    for name, p in result["parameters"].items():  # the truth is within a few standard errors
+        assert abs(p["value"] - CREEP_TRUE[name]) < 4 * p["stderr"], name
+    assert result["check"]["accepted"]
+    assert result["residual"]["sigma_um"] == pytest.approx(0.01 * truth.max(), rel=0.3)
+    assert {"sato", "theret"} <= set(result["classic"])
+    header = (tmp_path / "out" / "fit.csv").read_text().splitlines()[0]
+    assert header == "time_s,length_um,fit_length_um,residual_um,half_space_length_um"
