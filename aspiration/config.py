@@ -51,12 +51,12 @@ class Pipette(Strict):
     def _fillet_fits(self) -> Pipette:
         if self.corner_um >= self.wall_um:
             raise ValueError(
-                f"corner_radius_um = {self.corner_um:g} must be smaller than wall_thickness_um = "
+                f"pipette.corner_radius_um = {self.corner_um:g} must be smaller than pipette.wall_thickness_um = "
                 f"{self.wall_um:g}: the mouth fillet has to fit inside the wall"
             )
         if self.corner_um > 0.5 * self.inner_radius_um:
             raise ValueError(
-                f"corner_radius_um = {self.corner_um:g} must be at most half the inner radius "
+                f"pipette.corner_radius_um = {self.corner_um:g} must be at most half the inner radius "
                 f"({0.5 * self.inner_radius_um:g} um)"
             )
         return self
@@ -150,7 +150,7 @@ class Loading(Strict):
         for i, p in enumerate(self.pressures_Pa or []):
             if p < self.tare_pressure_Pa:
                 raise ValueError(
-                    f"pressures_Pa[{i}] = {p:g} is below tare_pressure_Pa = {self.tare_pressure_Pa:g}: "
+                    f"loading.pressures_Pa[{i}] = {p:g} is below loading.tare_pressure_Pa = {self.tare_pressure_Pa:g}: "
                     "the tare holds the cell on the lip, so every pressure must be at least the tare"
                 )
         return self
@@ -382,6 +382,9 @@ class Scene(Strict):
         if not timed and self.loading.protocol is not None:
             raise ValueError("loading.protocol needs a time-dependent material (model: viscoelastic or biphasic); "
                              "for neo-hookean give loading.pressures_Pa")
+        if self.output.times_s and self.loading.protocol is None:
+            raise ValueError("output.times_s is for protocol runs (times in s); equilibria write every requested "
+                             "pressure already: remove output.times_s")
         for i, t in enumerate(self.output.times_s or []):
             if t > self.loading.duration_s:
                 raise ValueError(f"output.times_s[{i}] = {t:g} is after the end of the protocol "
@@ -456,7 +459,8 @@ def _describe(err: dict, data: dict) -> str:
         return f"{key}: required key is missing"
     if kind == "value_error":
         message = str(err["msg"]).removeprefix("Value error, ")
-        return f"{key}: {message}" if key else message
+        # a model's own check names its keys in full already ("pipette.corner_radius_um = ...")
+        return f"{key}: {message}" if key and not message.startswith(f"{key}.") else message
     value = err.get("input")
     if kind == "union_tag_invalid":  # the tag is the offending key, not the whole mapping
         key, value = f"{key}.{_union_key(err)}", err.get("ctx", {}).get("tag")
