@@ -47,3 +47,17 @@ def test_sigterm_stops_the_run_and_keeps_the_finished_states(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert summary["converged_states"] == len(rows)
+
+
+def test_progress_line_per_state_and_quiet_under_q(tmp_path, capfd):
+    """The progress line names the pressure reached, L, Newton iterations, steps and an ETA;
+    -q silences it (errors only)."""
+    config = tmp_path / "scene.yaml"
+    config.write_text(yaml.safe_dump(scene_dict(**{**COARSE, "loading__pressures_Pa": [30.0, 60.0]})))
+    assert main(["run", str(config), "--out", str(tmp_path / "loud")]) == 0
+    lines = [line for line in capfd.readouterr().err.splitlines() if "ETA" in line]
+    assert len(lines) >= 3  # the tare and at least the two requested pressures
+    assert all("dp =" in line and "L/Rp =" in line and "Newton" in line and "step" in line for line in lines)
+    assert main(["-q", "run", str(config), "--out", str(tmp_path / "quiet")]) == 0
+    captured = capfd.readouterr()
+    assert captured.err.strip() == "" and "ETA" not in captured.out
