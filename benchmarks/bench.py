@@ -75,6 +75,14 @@ def timed_run(data: dict, out: Path):
     return result, wall, split
 
 
+def fit_time(work: Path) -> dict:
+    """`aspirate fit examples/fit-creep.yaml`, warm (the creep example compiled the same forms)."""
+    out = work / "fit-creep"
+    wall = aspirate(["fit", str(ROOT / "examples" / "fit-creep.yaml"), "--out", str(out)], work / "cache-creep")
+    result = json.loads((out / "fit.json").read_text())
+    return {"wall_s": wall, "parameters": result["parameters"]}
+
+
 def accuracy_cost(work: Path) -> list[dict]:
     import logging
 
@@ -160,7 +168,7 @@ def richardson_reference(study: list[dict], family: str) -> tuple[list[float] | 
         f"{levels[1]['mouth']:g}, {levels[2]['mouth']:g} Rp, observed order {order:.2f}"
 
 
-def write_report(process: list[dict], study: list[dict], timing: list[dict]) -> None:
+def write_report(process: list[dict], study: list[dict], timing: list[dict], fit: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -213,7 +221,11 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict]) -> 
         lines.append(f"| {r['example']} | {r['cold_s']:.1f} | {r['warm_s']:.1f} | {r['mesh_s']:.2f} | {r['jit_s']:.2f} | "
                      f"{r['solve_s']:.2f} | {r['io_s']:.2f} | {r['states']} | {r['newton']} | {r['dofs']} | "
                      f"{r['final_L_over_Rp']:.5f} |")
+    values = ", ".join(f"{k} = {v['value']:.4g} +- {v['stderr']:.2g}" for k, v in fit["parameters"].items())
     lines += [
+        "",
+        f"`aspirate fit examples/fit-creep.yaml` (warm): {fit['wall_s']:.0f} s for the whole process "
+        f"(target: under 2 minutes); {values}.",
         "",
         "## Accuracy against cost: the elastic example over meshes",
         "",
@@ -265,13 +277,14 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="aspiration-bench-") as tmp:
         work = Path(tmp)
         process = process_times(work)
+        fit = fit_time(work)
         import dolfinx_solver  # noqa: F401  (before petsc4py)
         from petsc4py import PETSc
 
         PETSc.Log.begin()
         study = accuracy_cost(work)
         timing = time_levels(work)
-    write_report(process, study, timing)
+    write_report(process, study, timing, fit)
     print(f"wrote {ROOT / 'docs' / 'benchmarks.md'}")
     return 0
 
