@@ -426,16 +426,22 @@ def parse_scene(data: Any, source: str = "config") -> Scene:
         raise ConfigError("\n".join(_describe(err, data) for err in exc.errors())) from None
 
 
-def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> Scene:
+def read_yaml(path: str | Path) -> Any:
+    """A YAML file's content, or a one-line ConfigError (missing file, bad YAML with its line)."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
         raise ConfigError(f"{path}:{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
+
+
+def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> Scene:
+    path = Path(path)
+    data = read_yaml(path)
     for dotted, value in (overrides or {}).items():
         _set_dotted(data, dotted, value)
     return parse_scene(data, str(path))

@@ -310,7 +310,7 @@ class AspirationRun:
                 self._failed(controller, increment, f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa",
                              reports)
                 continue
-            controller.succeeded(sum(r.iterations for r in reports))
+            controller.succeeded(newton_effort(reports))
             self._record(reports, requested=math.isclose(new, target, rel_tol=1e-12))
 
     # -- time protocol ----------------------------------------------------------------------
@@ -359,7 +359,7 @@ class AspirationRun:
                 continue
             self.time = t_new
             state = self._record(reports, requested=any(math.isclose(t_new, t) for t in outputs + [end]))
-            clock.succeeded(state.iterations, self.step_factors)
+            clock.succeeded(newton_effort(reports), self.step_factors)
 
     def _jump(self, target: float) -> None:
         """A pressure step with zero ramp time: the instantaneous response (dt -> 0)."""
@@ -411,6 +411,14 @@ class AspirationRun:
         w += (w - before) * ((new - current) / (current - parameter_before))
         self.problem.w.x.scatter_forward()
         return self.eq.tip() - self.tare_tip
+
+
+def newton_effort(reports: list[NewtonReport]) -> int:
+    """What the step controllers compare with their target: the iterations of the hardest
+    single Newton solve of the step. The seal and multiplier re-solves restart next to the
+    solution; summing them would read a state with several re-solves as a hard one, and keep
+    the increment from ever growing again (it crawled at 2.5e-5 dp/E for thousands of states)."""
+    return max((r.iterations for r in reports), default=0)
 
 
 def _geometric_ladder(start: float, stop: float, ratio: float = math.sqrt(10.0)) -> list[float]:

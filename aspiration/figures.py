@@ -139,15 +139,26 @@ def figure_dc_dp(work: Path, out: Path, level: Level, notes: list[str]) -> Path:
     fig, ax = _axes("L/Rp against dp/E for three cell sizes (E = 480 Pa)")
     for dc_dp, colour in zip(level.dc_dp, ("C0", "C1", "C2")):
         for nu, style in ((0.4, "o-"), (0.5, "s--")):
+            label = f"Dc/Dp = {dc_dp:g}, nu = {nu:g}"
             x, L = elastic_curve(work, level, nu, dc_dp)
-            ax.plot(x, L, style, color=colour, ms=3, label=f"Dc/Dp = {dc_dp:g}, nu = {nu:g}")
-            if x:
-                notes.append(f"| Dc/Dp = {dc_dp:g}, nu = {nu:g} | {x[-1]:.2f} | {L[-1]:.3f} | {L[1] / x[1]:.3f} |")
+            ax.plot(x, L, style, color=colour, ms=3, label=label)
+            notes += _slope_row(label, x, L)
+    return _finish_lengths(fig, ax, level, out / "lengths_dc_dp.png", legend_size=7)
+
+
+def _slope_row(label: str, x: list[float], L: list[float]) -> list[str]:
+    """The figures.md row of one curve (from the tare at (0, 0)), if it got past the tare."""
+    if len(x) < 2:
+        return []
+    return [f"| {label} | {x[-1]:.2f} | {L[-1]:.3f} | {L[1] / x[1]:.3f} |"]
+
+
+def _finish_lengths(fig, ax, level: Level, path: Path, legend_size: int) -> Path:
     _half_space(ax, level)
     ax.set_xlabel("dp / E")
     ax.set_ylabel("L / Rp")
-    ax.legend(fontsize=7)
-    return _save(fig, out / "lengths_dc_dp.png")
+    ax.legend(fontsize=legend_size)
+    return _save(fig, path)
 
 
 def figure_nu(work: Path, out: Path, level: Level, notes: list[str]) -> Path:
@@ -155,13 +166,8 @@ def figure_nu(work: Path, out: Path, level: Level, notes: list[str]) -> Path:
     for nu in level.nus:
         x, L = elastic_curve(work, level, nu, 2.74)
         ax.plot(x, L, "o-", ms=3, label=f"nu = {nu:g}")
-        if x:
-            notes.append(f"| nu = {nu:g} | {x[-1]:.2f} | {L[-1]:.3f} | {L[1] / x[1]:.3f} |")
-    _half_space(ax, level)
-    ax.set_xlabel("dp / E")
-    ax.set_ylabel("L / Rp")
-    ax.legend(fontsize=8)
-    return _save(fig, out / "lengths_nu.png")
+        notes += _slope_row(f"nu = {nu:g}", x, L)
+    return _finish_lengths(fig, ax, level, out / "lengths_nu.png", legend_size=8)
 
 
 def figure_biphasic(work: Path, out: Path, level: Level, notes: list[str]) -> Path:

@@ -31,7 +31,6 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from mpi4py import MPI
 from pydantic import Field, ValidationError, model_validator
 
@@ -40,7 +39,7 @@ from pydantic import Field, ValidationError, model_validator
 import dolfinx_solver  # noqa: F401
 from petsc4py import PETSc
 
-from aspiration.config import ConfigError, Ramp, Scene, Strict, _explain, _format_loc, parse_scene
+from aspiration.config import ConfigError, Ramp, Scene, Strict, _explain, _format_loc, parse_scene, read_yaml
 from aspiration.driver import Equilibrium, clear_stop, request_stop
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
@@ -139,17 +138,6 @@ def _short(value: Any) -> str:
 
 
 # -- reading and validating ---------------------------------------------------------------------
-
-def read_yaml(path: Path) -> Any:
-    try:
-        return yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}:{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
-
 
 def parse_sweep(data: Any, source: str = "sweep") -> Sweep:
     if not isinstance(data, dict):

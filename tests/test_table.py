@@ -68,7 +68,7 @@ def test_a_scene_that_stopped_early_gets_no_fit():
     (["--loads", "0.3", "0.2", "0.1"], "must be positive and increasing"),
     (["--set", "mesh.refinement"], "write KEY=VALUE"),
     # 0.01 E = 4.8 Pa is below the 10 Pa tare in every scene: one line for all of them
-    (["--loads", "0.01", "0.2", "0.3"], "(4 scenes): loading: pressures_Pa[0] = 4.8 is below tare_pressure_Pa = 10"),
+    (["--loads", "0.01", "0.2", "0.3"], "(4 scenes): loading.pressures_Pa[0] = 4.8 is below loading.tare_pressure_Pa = 10"),
 ])
 def test_bad_table_flags_give_one_line(flags, expected, tmp_path, capsys):
     args = parse_args("--nu", "0.4", "0.5", "--dc-over-dp", "2", "4", *flags, "--out", str(tmp_path / "t"))
