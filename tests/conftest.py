@@ -29,3 +29,17 @@ def scene_dict(**sections) -> dict:
             target = target.setdefault(p, {})
         target[leaf] = value
     return data
+
+
+def mpirun_or_skip() -> str:
+    """The mpirun next to the interpreter (the venv's), else on PATH; skip the test if none."""
+    import shutil
+    import sys
+
+    import pytest
+
+    mpirun = Path(sys.executable).with_name("mpirun")
+    found = str(mpirun) if mpirun.exists() else shutil.which("mpirun")
+    if found is None:
+        pytest.skip("no mpirun next to the interpreter or on PATH")
+    return found

@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import csv
 import os
-import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +21,7 @@ from aspiration.driver import AspirationRun, Equilibrium
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
 from aspiration.quantities import TipDisplacement
-from conftest import scene_dict
+from conftest import mpirun_or_skip, scene_dict
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "loading__pressures_Pa": [60.0, 120.0]}
 
@@ -58,11 +56,7 @@ def test_distributed_solve_matches_each_ranks_serial_solve():
 
 
 def test_mpirun_cli_matches_serial_cli(tmp_path):
-    mpirun = Path(sys.executable).with_name("mpirun")
-    if not mpirun.exists():
-        mpirun = shutil.which("mpirun")
-    if mpirun is None:
-        pytest.skip("no mpirun next to the interpreter")
+    mpirun = mpirun_or_skip()
     config = tmp_path / "scene.yaml"
     config.write_text(yaml.safe_dump(scene_dict(**COARSE)))
     aspirate = [sys.executable, "-m", "aspiration", "-q", "run", str(config), "--out"]

@@ -29,7 +29,7 @@ from aspiration.sweep import (
     requested_labels,
     scene_id,
 )
-from conftest import EXAMPLES, ROOT
+from conftest import EXAMPLES, ROOT, mpirun_or_skip
 
 COARSE = {"mesh.mouth_size_over_Rp": 0.1, "mesh.bulk_size_over_Rp": 0.8, "loading.pressures_Pa": [60.0, 120.0]}
 GRID = {"material.poissons_ratio": [0.3, 0.5], "cell.diameter_um": [12.0, 16.0]}
@@ -140,11 +140,7 @@ def environment(**extra) -> dict:
 
 
 def test_two_ranks_give_exactly_the_serial_results(tmp_path):
-    mpirun = Path(sys.executable).with_name("mpirun")
-    if not mpirun.exists():
-        mpirun = shutil.which("mpirun")
-    if mpirun is None:
-        pytest.skip("no mpirun next to the interpreter")
+    mpirun = mpirun_or_skip()
     path = write_sweep(tmp_path)
     # a cold JIT cache: the warm-up on rank 0 must compile for both groups, or they wait on
     # each other's compile locks (or time out) and spend seconds on forms
@@ -168,6 +164,25 @@ def test_two_ranks_give_exactly_the_serial_results(tmp_path):
     order = [r["scene_id"] for r in rows_of(tmp_path / "np1")]
     assert [int(two[sid]["group"]) for sid in order] == [0, 1, 0, 1]
     assert max(float(r["forms_s"]) for r in two.values()) < 1.5
+
+
+def test_a_scene_shared_by_two_ranks_gives_the_serial_results(tmp_path):
+    """ranks_per_scene: 2 under mpirun -n 2: each scene distributed over both ranks."""
+    mpirun = mpirun_or_skip()
+    path = write_sweep(tmp_path, ranks_per_scene=2, grid={"material.poissons_ratio": [0.3, 0.5]})
+    shared = subprocess.run([mpirun, "-n", "2", *sweep_command(path, tmp_path / "np2")], env=environment(), cwd=ROOT,
+                            capture_output=True, text=True, timeout=300)
+    assert shared.returncode == EXIT_OK, shared.stderr
+    alone = write_sweep(tmp_path / "serial", grid={"material.poissons_ratio": [0.3, 0.5]})  # the same scenes
+    serial = subprocess.run(sweep_command(alone, tmp_path / "np1"), env=environment(), cwd=ROOT,
+                            capture_output=True, text=True, timeout=300)
+    assert serial.returncode == EXIT_OK, serial.stderr
+    one = {r["scene_id"]: r for r in rows_of(tmp_path / "np1")}
+    two = {r["scene_id"]: r for r in rows_of(tmp_path / "np2")}
+    assert one.keys() == two.keys() and len(one) == 2
+    for sid, row in one.items():
+        for name in RESULTS:
+            assert float(two[sid][name]) == pytest.approx(float(row[name]), rel=1e-8), (sid, name)
 
 
 def test_killed_sweep_reruns_only_the_missing_scenes(tmp_path):
