@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import subprocess
+import os
 import sys
 
 import numpy as np
@@ -224,3 +225,22 @@ def test_creep_fit_recovers_E_beta_lambda(tmp_path):
     assert {"sato", "theret"} <= set(result["classic"])
     header = (tmp_path / "out" / "fit.csv").read_text().splitlines()[0]
     assert header == "time_s,length_um,fit_length_um,residual_um,half_space_length_um"
+
+
+def test_elastic_fit_on_two_ranks_gives_the_serial_result(tmp_path, elastic_truth):
+    """aspirate fit under mpirun -n 2 (every solve distributed) against the serial fit."""
+    from conftest import mpirun_or_skip
+
+    mpirun = mpirun_or_skip()
+    section = {"data": "data.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0, "bounds": [100.0, 3000.0]}}}
+    args = write_case(tmp_path, elastic_dict(300.0, section), "pressure_Pa,length_um", np.array(ELASTIC_PRESSURES),
+                      noisy(elastic_truth * RP_UM, seed=2))
+    values = []
+    for launcher, out in (([mpirun, "-n", "2"], "np2"), ([], "np1")):
+        done = subprocess.run([*launcher, sys.executable, "-m", "aspiration", "-q", "fit", str(args.config),
+                               "--out", str(tmp_path / out)], capture_output=True, text=True, timeout=600,
+                              env=dict(os.environ, OMP_NUM_THREADS="1"))
+        assert done.returncode == 0, done.stderr
+        values.append(json.loads((tmp_path / out / "fit.json").read_text())["parameters"]["youngs_modulus_Pa"])
+    assert values[0]["value"] == pytest.approx(values[1]["value"], rel=1e-6)
+    assert values[0]["stderr"] == pytest.approx(values[1]["stderr"], rel=1e-3)
