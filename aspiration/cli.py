@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
 
     configure(logging.DEBUG if args.verbose else logging.ERROR if args.quiet else logging.INFO)
     if args.command in NOT_YET:
-        return _error(f"'aspirate {args.command}' ({NOT_YET[args.command]}) is not implemented in this version")
+        return report_error(f"'aspirate {args.command}' ({NOT_YET[args.command]}) is not implemented in this version")
     if args.command in MODULE_COMMANDS:
         return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)
     if args.command == "plot":
@@ -73,9 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scene = load_scene(args.config)
     except ConfigError as exc:
-        return _error(str(exc), EXIT_BAD_INPUT)
+        return report_error(str(exc), EXIT_BAD_INPUT)
     if args.command == "check":
-        _say(f"{args.config}: ok")
+        say(f"{args.config}: ok")
         return EXIT_OK
     return _run(scene, args.out or Path(scene.output.directory), args.plot, args.force)
 
@@ -90,14 +90,14 @@ def _plot(results: Path, field: str | None = None, times: list[float] | None = N
     if MPI.COMM_WORLD.rank != 0:
         return EXIT_OK
     try:
-        _say(f"wrote {plot_length(results)}")
-        _say(f"wrote {plot_shapes(results, field, times)}")
+        say(f"wrote {plot_length(results)}")
+        say(f"wrote {plot_shapes(results, field, times)}")
     except NoFields as exc:
         if field is not None or times:
-            return _error(f"{exc}: no shapes to draw", EXIT_BAD_INPUT)
-        _say(f"skipped shapes.png: {exc}")
+            return report_error(f"{exc}: no shapes to draw", EXIT_BAD_INPUT)
+        say(f"skipped shapes.png: {exc}")
     except ResultsError as exc:
-        return _error(str(exc), EXIT_BAD_INPUT)
+        return report_error(str(exc), EXIT_BAD_INPUT)
     return EXIT_OK
 
 
@@ -117,9 +117,9 @@ def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
     try:
         result = run_scene(scene, out, force=force)
     except OutputExists as exc:
-        return _error(str(exc), EXIT_BAD_INPUT)
+        return report_error(str(exc), EXIT_BAD_INPUT)
     except KeyboardInterrupt:
-        return _error(f"interrupted: the states finished so far are in {out}", EXIT_INTERRUPTED)
+        return report_error(f"interrupted: the states finished so far are in {out}", EXIT_INTERRUPTED)
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
@@ -127,21 +127,21 @@ def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
     if plot:
         _plot(out)
     if result.status != "completed":
-        return _error(f"run failed: {result.message} (finished states are in {out})", EXIT_FAILED)
+        return report_error(f"run failed: {result.message} (finished states are in {out})", EXIT_FAILED)
     final = result.states[-1]
     when = f"t = {final.time:g} s" if final.time is not None else f"{scene.loading.pressures_Pa[-1]:g} Pa"
-    _say(f"done: L/Rp = {final.length:.5f} at {when}; results in {out}")
+    say(f"done: L/Rp = {final.length:.5f} at {when}; results in {out}")
     return EXIT_OK
 
 
-def _say(message: str) -> None:
+def say(message: str) -> None:
     from mpi4py import MPI
 
     if MPI.COMM_WORLD.rank == 0:
         print(message, file=sys.stdout, flush=True)
 
 
-def _error(message: str, code: int = EXIT_FAILED) -> int:
+def report_error(message: str, code: int = EXIT_FAILED) -> int:
     from mpi4py import MPI
 
     if MPI.COMM_WORLD.rank == 0:

@@ -457,7 +457,7 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
 def _describe(err: dict, data: dict) -> str:
     """One line: key path, offending value, and what is allowed."""
     loc = [str(p) for p in err["loc"] if not str(p).startswith("function-") and str(p) not in _UNION_TAGS]
-    key = _format_loc(loc)
+    key = format_key(loc)
     kind = err["type"]
     if kind == "extra_forbidden":
         return f"{key}: unknown key{_did_you_mean(loc)}"
@@ -471,21 +471,21 @@ def _describe(err: dict, data: dict) -> str:
     if kind == "union_tag_invalid":  # the tag is the offending key, not the whole mapping
         key, value = f"{key}.{_union_key(err)}", err.get("ctx", {}).get("tag")
     shown = f"{value!r}" if not isinstance(value, dict) else "a mapping"
-    return f"{key} = {shown}: {_explain(err)}"
+    return f"{key} = {shown}: {explain_error(err)}"
 
 
 def _union_key(err: dict) -> str:
     return str(err.get("ctx", {}).get("discriminator", "")).strip("'")
 
 
-def _format_loc(loc: list[str]) -> str:
+def format_key(loc: list[str]) -> str:
     out = ""
     for part in loc:
         out += f"[{part}]" if part.isdigit() else (f".{part}" if out else part)
     return out
 
 
-def _explain(err: dict) -> str:
+def explain_error(err: dict) -> str:
     ctx = err.get("ctx") or {}
     kind = err["type"]
     bounds = {"greater_than": "must be > {gt}", "greater_than_equal": "must be >= {ge}",

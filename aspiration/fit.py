@@ -722,18 +722,18 @@ def main(args: argparse.Namespace) -> int:
     try:
         scene, data, out = _inputs(args)
     except (ConfigError, DataError) as exc:
-        return _error(str(exc), EXIT_BAD_INPUT)
+        return report_error(str(exc), EXIT_BAD_INPUT)
     try:
         with _stop_on_signals():
             result = fit_scene(scene, data, comm)
     except FitFailed as exc:
-        return _error(f"fit failed: {exc}", EXIT_FAILED)
+        return report_error(f"fit failed: {exc}", EXIT_FAILED)
     except KeyboardInterrupt:
-        return _error("interrupted: nothing was written", EXIT_INTERRUPTED)
+        return report_error("interrupted: nothing was written", EXIT_INTERRUPTED)
     classic = classic_estimates(scene, data)
     write_outputs(out, result, classic, comm)
     _report(result, classic, out)
-    return EXIT_OK if result.fit.converged else _error(
+    return EXIT_OK if result.fit.converged else report_error(
         f"the fit did not converge: {result.fit.message} (fit.json has where it stopped)", EXIT_FAILED)
 
 
@@ -771,16 +771,16 @@ def _report(result: FitResult, classic: dict, out: Path) -> None:
     Rp = result.scene.pipette.inner_radius_um
     lines = [f"{n} = {result.fit.values[n]:.5g} +- {result.fit.stderr[n]:.2g}" for n in result.fit.stderr]
     sigma = scatter(result.fit.residuals, len(result.fit.stderr)) * Rp
-    _say(f"{result.status}: {', '.join(lines)}; scatter {sigma:.3g} um; {result.solves} solves, "
+    say(f"{result.status}: {', '.join(lines)}; scatter {sigma:.3g} um; {result.solves} solves, "
          f"{result.wall_seconds:.0f} s; results in {out}")
 
 
-def _say(message: str) -> None:
+def say(message: str) -> None:
     if MPI.COMM_WORLD.rank == 0:
         print(message, file=sys.stdout, flush=True)
 
 
-def _error(message: str, code: int) -> int:
+def report_error(message: str, code: int) -> int:
     if MPI.COMM_WORLD.rank == 0:
         for line in message.splitlines():
             print(f"aspirate: error: {line}", file=sys.stderr, flush=True)

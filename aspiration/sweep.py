@@ -39,7 +39,7 @@ from pydantic import Field, ValidationError, model_validator
 import dolfinx_solver  # noqa: F401
 from petsc4py import PETSc
 
-from aspiration.config import ConfigError, Ramp, Scene, Strict, _explain, _format_loc, parse_scene, read_yaml
+from aspiration.config import ConfigError, Ramp, Scene, Strict, explain_error, format_key, parse_scene, read_yaml
 from aspiration.driver import Equilibrium, clear_stop, request_stop
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
@@ -151,7 +151,7 @@ def parse_sweep(data: Any, source: str = "sweep") -> Sweep:
 
 def _describe(err: dict) -> str:
     loc = [str(p) for p in err["loc"]]
-    key = _format_loc(loc)
+    key = format_key(loc)
     if err["type"] == "extra_forbidden":
         allowed = list((SweepOutput if loc[0] == "output" else Sweep).model_fields) if len(loc) <= 2 else []
         close = difflib.get_close_matches(loc[-1], allowed, n=1)
@@ -166,7 +166,7 @@ def _describe(err: dict) -> str:
         return f"base = {err.get('input')!r}: must be a scene file name or a scene mapping"
     value = err.get("input")
     why = {"list_type": "must be a list of values", "dict_type": "must be a mapping of dotted keys to values"}
-    explained = why.get(err["type"]) or _explain(err)
+    explained = why.get(err["type"]) or explain_error(err)
     return f"{key} = {value!r}: {explained}" if not isinstance(value, dict) else f"{key}: {explained}"
 
 
@@ -573,37 +573,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     # the CLI imports this module, so its names are imported here, when both are loaded
-    from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, _error, _say
+    from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, report_error, say
 
     configure_progress(args)
     try:
         sweep, base, source = load_sweep(args.config)
         scenes = plan_scenes(sweep, base, source)
     except ConfigError as exc:
-        return _error(str(exc), EXIT_BAD_INPUT)
+        return report_error(str(exc), EXIT_BAD_INPUT)
     if args.check:
-        _say(f"{args.config}: ok, {len(scenes)} scenes")
+        say(f"{args.config}: ok, {len(scenes)} scenes")
         return EXIT_OK
     run = SweepRun(sweep, scenes, args.out or Path(sweep.output.directory), getattr(args, "verbose", False))
     code = solve(run, args, fingerprint(sweep, base))
     if code == EXIT_FAILED:
-        return _error(f"some scenes did not complete: their rows in {run.out / SWEEP_CSV} say why", code)
+        return report_error(f"some scenes did not complete: their rows in {run.out / SWEEP_CSV} say why", code)
     return code
 
 
 def solve(run: SweepRun, args: argparse.Namespace, stamp: str) -> int:
     """run_sweep with the CLI's exit codes and messages: 2 for an output directory or rank count
     that does not fit, 130 (with the line that says how to resume) if interrupted."""
-    from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, _error
+    from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, report_error
 
     try:
         code = run_sweep(run, force=args.force, retry_failed=args.retry_failed, stamp=stamp)
     except ConfigError as exc:
-        return _error(str(exc), EXIT_BAD_INPUT)
+        return report_error(str(exc), EXIT_BAD_INPUT)
     except KeyboardInterrupt:  # a second Ctrl-C
         code = EXIT_INTERRUPTED
     if code == EXIT_INTERRUPTED:
-        return _error(f"interrupted: the finished scenes are in {run.out / SWEEP_CSV}; run again to resume", code)
+        return report_error(f"interrupted: the finished scenes are in {run.out / SWEEP_CSV}; run again to resume", code)
     return code
 
 

@@ -81,14 +81,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, _error, _say
+    from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, report_error, say
 
     configure_progress(args)
     try:
         sweep, base = table_sweep(args)
         run = SweepRun(sweep, plan_scenes(sweep, base, "table"), args.out, getattr(args, "verbose", False))
     except ConfigError as exc:
-        return _error(str(exc), EXIT_BAD_INPUT)
+        return report_error(str(exc), EXIT_BAD_INPUT)
     code = solve(run, args, fingerprint(sweep, base))
     if code in (EXIT_BAD_INPUT, EXIT_INTERRUPTED):
         return code
@@ -96,9 +96,9 @@ def main(args: argparse.Namespace) -> int:
     ids = {s.id for s in run.scenes}
     world = MPI.COMM_WORLD
     unfitted = world.bcast(write_table(args.out, base, ids) if world.rank == 0 else None, root=0)
-    _say(f"wrote {args.out / TABLE_CSV} and {args.out / TABLE_PNG}")
+    say(f"wrote {args.out / TABLE_CSV} and {args.out / TABLE_PNG}")
     if unfitted:
-        return _error(f"no fit at {'; '.join(unfitted)} (the scene stopped before the last load): their rows in "
+        return report_error(f"no fit at {'; '.join(unfitted)} (the scene stopped before the last load): their rows in "
                       f"{args.out / SWEEP_CSV} say where and why", EXIT_FAILED)
     return EXIT_OK
 
