@@ -423,7 +423,7 @@ def parse_scene(data: Any, source: str = "config") -> Scene:
     try:
         return Scene.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError("\n".join(_describe(err, data) for err in exc.errors())) from None
+        raise ConfigError("\n".join(describe_error(err) for err in exc.errors())) from None
 
 
 def read_yaml(path: str | Path) -> Any:
@@ -454,13 +454,14 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
     data[leaf] = value
 
 
-def _describe(err: dict, data: dict) -> str:
-    """One line: key path, offending value, and what is allowed."""
+def describe_error(err: dict, root: type[BaseModel] | None = None) -> str:
+    """One line: key path, offending value, and what is allowed. `root` is the model that was
+    validated (the Scene unless given), where an unknown key looks for its did-you-mean."""
     loc = [str(p) for p in err["loc"] if not str(p).startswith("function-") and str(p) not in _UNION_TAGS]
     key = format_key(loc)
     kind = err["type"]
     if kind == "extra_forbidden":
-        return f"{key}: unknown key{_did_you_mean(loc)}"
+        return f"{key}: unknown key{_did_you_mean(loc, root or Scene)}"
     if kind == "missing":
         return f"{key}: required key is missing"
     if kind == "value_error":
@@ -505,9 +506,9 @@ def explain_error(err: dict) -> str:
     return str(err["msg"])
 
 
-def _did_you_mean(loc: list[str]) -> str:
+def _did_you_mean(loc: list[str], root: type[BaseModel]) -> str:
     """Suggest the closest allowed key at that level of the schema."""
-    models: list[Any] = [Scene]
+    models: list[Any] = [root]
     for part in loc[:-1]:
         fields = [m.model_fields[part] for m in models if part in getattr(m, "model_fields", {})]
         if not fields:

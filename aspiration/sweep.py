@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import copy
 import csv
-import difflib
 import fcntl
 import gc
 import hashlib
@@ -39,7 +38,7 @@ from pydantic import Field, ValidationError, model_validator
 import dolfinx_solver  # noqa: F401
 from petsc4py import PETSc
 
-from aspiration.config import ConfigError, Ramp, Scene, Strict, explain_error, format_key, parse_scene, read_yaml
+from aspiration.config import ConfigError, Ramp, Scene, Strict, describe_error, format_key, parse_scene, read_yaml
 from aspiration.driver import Equilibrium, clear_stop, request_stop
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
@@ -150,24 +149,14 @@ def parse_sweep(data: Any, source: str = "sweep") -> Sweep:
 
 
 def _describe(err: dict) -> str:
+    """describe_error against the Sweep, with what base, grid and scenes may be."""
     loc = [str(p) for p in err["loc"]]
-    key = format_key(loc)
-    if err["type"] == "extra_forbidden":
-        allowed = list((SweepOutput if loc[0] == "output" else Sweep).model_fields) if len(loc) <= 2 else []
-        close = difflib.get_close_matches(loc[-1], allowed, n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else f" (allowed: {', '.join(allowed)})" if allowed else ""
-        return f"{key}: unknown key{hint}"
-    if err["type"] == "missing":
-        return f"{key}: required key is missing"
-    if err["type"] == "value_error":
-        message = str(err["msg"]).removeprefix("Value error, ")
-        return f"{key}: {message}" if key else message
-    if loc and loc[0] == "base":  # a union of str | dict: say what base may be
+    if loc and loc[0] == "base" and err["type"] not in ("missing", "value_error"):  # a union of str | dict: say what base may be
         return f"base = {err.get('input')!r}: must be a scene file name or a scene mapping"
-    value = err.get("input")
     why = {"list_type": "must be a list of values", "dict_type": "must be a mapping of dotted keys to values"}
-    explained = why.get(err["type"]) or explain_error(err)
-    return f"{key} = {value!r}: {explained}" if not isinstance(value, dict) else f"{key}: {explained}"
+    if err["type"] in why:
+        return f"{format_key(loc)} = {err.get('input')!r}: {why[err['type']]}"
+    return describe_error(err, Sweep)
 
 
 def load_sweep(path: Path) -> tuple[Sweep, dict, str]:
