@@ -102,28 +102,16 @@ def _plot(results: Path, field: str | None = None, times: list[float] | None = N
 
 
 def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
-    import signal
-
-    from aspiration.driver import clear_stop, request_stop
+    from aspiration.driver import StopOnSignals
     from aspiration.run import OutputExists, run_scene
 
-    def stop(signum, frame):  # Ctrl-C or SIGTERM: finish the current state, write, exit
-        if signum == signal.SIGINT and frame is not None and getattr(stop, "asked", False):
-            raise KeyboardInterrupt  # a second Ctrl-C does not wait
-        stop.asked = True
-        request_stop()
-
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        result = run_scene(scene, out, force=force)
+        with StopOnSignals():  # Ctrl-C or SIGTERM: finish the current state, write, exit
+            result = run_scene(scene, out, force=force)
     except OutputExists as exc:
         return report_error(str(exc), EXIT_BAD_INPUT)
     except KeyboardInterrupt:
         return report_error(f"interrupted: the states finished so far are in {out}", EXIT_INTERRUPTED)
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-        clear_stop()
     if plot:
         _plot(out)
     if result.status != "completed":

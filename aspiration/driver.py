@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +66,30 @@ def request_stop() -> None:
 
 def clear_stop() -> None:
     _stop["requested"] = False
+
+
+class StopOnSignals:
+    """`with StopOnSignals() as stop:` Ctrl-C or SIGTERM asks the continuation to stop after its
+    state (request_stop) and sets stop.asked; a second Ctrl-C raises KeyboardInterrupt at once.
+    The previous handlers come back, and the request is cleared, on leaving."""
+
+    def __init__(self):
+        self.asked = False
+
+    def __call__(self, signum, frame):
+        if signum == signal.SIGINT and frame is not None and self.asked:
+            raise KeyboardInterrupt  # a second Ctrl-C does not wait
+        self.asked = True
+        request_stop()
+
+    def __enter__(self) -> StopOnSignals:
+        self.previous = {s: signal.signal(s, self) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+        clear_stop()
 
 
 @dataclass(frozen=True)

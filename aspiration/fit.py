@@ -23,11 +23,9 @@ fit.json "check", and in tests/test_fit.py):
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import logging
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,11 +33,11 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
+from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, report_error, say
 from aspiration.config import ConfigError, FitParameter, Hold, Ramp, Scene, load_scene
 
 log = logging.getLogger("aspiration")
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 COLUMNS = {"creep": ("time_s", "length_um"), "equilibria": ("pressure_Pa", "length_um")}
 RESULT_FILES = ("fit.json", "fit.csv", "fit.png")
 PER_DECADE = 8  # requested states per decade of dp/E in the elastic continuation (PCHIP in log s)
@@ -718,13 +716,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Exit codes: 0 fitted, 1 the fit failed or did not converge (fit.json says which), 2 bad input."""
+    from aspiration.driver import StopOnSignals
+
     comm = MPI.COMM_WORLD
     try:
         scene, data, out = _inputs(args)
     except (ConfigError, DataError) as exc:
         return report_error(str(exc), EXIT_BAD_INPUT)
     try:
-        with _stop_on_signals():
+        with StopOnSignals():
             result = fit_scene(scene, data, comm)
     except FitFailed as exc:
         return report_error(f"fit failed: {exc}", EXIT_FAILED)
@@ -735,24 +735,6 @@ def main(args: argparse.Namespace) -> int:
     _report(result, classic, out)
     return EXIT_OK if result.fit.converged else report_error(
         f"the fit did not converge: {result.fit.message} (fit.json has where it stopped)", EXIT_FAILED)
-
-
-@contextlib.contextmanager
-def _stop_on_signals():
-    """Ctrl-C or SIGTERM stop the current solve after its state, as in `aspirate run` (a signal
-    raising inside PETSc's callbacks would surface as a PETSc error)."""
-    import signal
-
-    from aspiration.driver import clear_stop, request_stop
-
-    signals = (signal.SIGINT, signal.SIGTERM)
-    previous = {s: signal.signal(s, lambda signum, frame: request_stop()) for s in signals}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        clear_stop()
 
 
 def _inputs(args: argparse.Namespace) -> tuple[Scene, Measured, Path]:
@@ -773,35 +755,3 @@ def _report(result: FitResult, classic: dict, out: Path) -> None:
     sigma = scatter(result.fit.residuals, len(result.fit.stderr)) * Rp
     say(f"{result.status}: {', '.join(lines)}; scatter {sigma:.3g} um; {result.solves} solves, "
          f"{result.wall_seconds:.0f} s; results in {out}")
-
-
-def say(message: str) -> None:
-    if MPI.COMM_WORLD.rank == 0:
-        print(message, file=sys.stdout, flush=True)
-
-
-def report_error(message: str, code: int) -> int:
-    if MPI.COMM_WORLD.rank == 0:
-        for line in message.splitlines():
-            print(f"aspirate: error: {line}", file=sys.stderr, flush=True)
-    return code
-
-
-def _standalone(argv: list[str] | None = None) -> int:
-    """python -m aspiration.fit CONFIG: the same as aspirate fit CONFIG."""
-    from aspiration.logs import configure
-
-    parser = argparse.ArgumentParser(prog="python -m aspiration.fit", description=__doc__.split("\n")[0])
-    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
-    parser.add_argument("-q", "--quiet", action="store_true", help="only errors")
-    add_arguments(parser)
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return EXIT_OK if exc.code == 0 else EXIT_BAD_INPUT
-    configure(logging.DEBUG if args.verbose else logging.ERROR if args.quiet else logging.INFO)
-    return main(args)
-
-
-if __name__ == "__main__":
-    sys.exit(_standalone())

@@ -22,7 +22,6 @@ import json
 import logging
 import os
 import re
-import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -39,7 +38,7 @@ import dolfinx_solver  # noqa: F401
 from petsc4py import PETSc
 
 from aspiration.config import ConfigError, Ramp, Scene, Strict, describe_error, format_key, parse_scene, read_yaml
-from aspiration.driver import Equilibrium, clear_stop, request_stop
+from aspiration.driver import Equilibrium, StopOnSignals
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
 from aspiration.run import creep_summary, output_fields, run_scene, state_row
@@ -421,28 +420,6 @@ class SweepRun:
         return columns(self.sweep, self.scenes)
 
 
-class Stop:
-    """SIGINT/SIGTERM: finish the current state, write, stop; as `aspirate run` does."""
-
-    def __init__(self):
-        self.asked = False
-
-    def __call__(self, signum, frame):
-        if signum == signal.SIGINT and frame is not None and self.asked:
-            raise KeyboardInterrupt  # a second Ctrl-C does not wait
-        self.asked = True
-        request_stop()
-
-    def __enter__(self) -> Stop:
-        self.previous = {s: signal.signal(s, self) for s in (signal.SIGINT, signal.SIGTERM)}
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, handler in self.previous.items():
-            signal.signal(signum, handler)
-        clear_stop()
-
-
 def run_sweep(run: SweepRun, *, force: bool = False, retry_failed: bool = False, stamp: str = "") -> int:
     """Solve the pending scenes (validated already). Returns the exit code, the same on every
     rank; raises ConfigError for a rank count or an output directory that does not fit."""
@@ -460,7 +437,7 @@ def run_sweep(run: SweepRun, *, force: bool = False, retry_failed: bool = False,
     log.info("sweep: %d scenes, %d already in %s, %d to run on %d group%s of %d rank%s", len(run.scenes),
              len(run.scenes) - len(pending), run.out / SWEEP_CSV, len(pending), world.size // size,
              "s"[world.size // size == 1:], size, "s"[size == 1:])
-    with Stop() as stop:
+    with StopOnSignals() as stop:
         if world.rank == 0 and pending:
             warm_jit([s.scene for s in pending])
         world.barrier()
@@ -490,7 +467,7 @@ def _setup(run: SweepRun, world, force: bool, retry_failed: bool, stamp: str) ->
     return world.bcast(result, root=0)
 
 
-def _run_group(run: SweepRun, pending: list[SweepScene], group, index: int, groups: int, stop: Stop):
+def _run_group(run: SweepRun, pending: list[SweepScene], group, index: int, groups: int, stop: StopOnSignals):
     """This group's share, in order: pending scene i belongs to group i % groups."""
     mine = pending[index::groups]
     failed = False
@@ -596,24 +573,6 @@ def solve(run: SweepRun, args: argparse.Namespace, stamp: str) -> int:
     return code
 
 
-def standalone(prog: str, description: str, add_args, run_main, argv: list[str] | None = None) -> int:
-    """`python -m aspiration.sweep` (or .table) with the global -v/-q of `aspirate`, so that
-    they run under mpirun before the CLI knows them."""
-    from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK
-    from aspiration.logs import configure
-
-    parser = argparse.ArgumentParser(prog=prog, description=description)
-    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging, and every state of every scene")
-    parser.add_argument("-q", "--quiet", action="store_true", help="only errors")
-    add_args(parser)
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse printed its usage error already
-        return EXIT_OK if exc.code == 0 else EXIT_BAD_INPUT
-    configure(logging.DEBUG if args.verbose else logging.ERROR if args.quiet else logging.INFO)
-    return run_main(args)
-
-
 def configure_progress(args: argparse.Namespace) -> None:
     """Every group leader reports its own scenes: the "aspiration" logger speaks on rank 0
     only, which would show rank 0's share alone. -q and -v as for the rest."""
@@ -627,7 +586,3 @@ def configure_progress(args: argparse.Namespace) -> None:
     handler.setFormatter(logging.Formatter(prefix + "%(message)s"))
     logger.addHandler(handler)
     logger.setLevel(level)
-
-
-if __name__ == "__main__":
-    sys.exit(standalone("aspirate sweep", "Run a parameter sweep of scenes.", add_arguments, main))

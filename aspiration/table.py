@@ -38,7 +38,6 @@ from aspiration.sweep import (
     read_yaml,
     set_dotted,
     solve,
-    standalone,
 )
 
 THERET_SLOPE = 3 * WALL_FACTOR / (2 * math.pi)  # (S2): L/Rp = 3 Phi dp / (2 pi E)
@@ -233,9 +232,3 @@ def plot_table(rows: list[dict], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-if __name__ == "__main__":
-    import sys
-
-    sys.exit(standalone("aspirate table", "The half-space correction table.", add_arguments, main))
