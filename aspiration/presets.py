@@ -42,12 +42,12 @@ def apply_preset(data: Any) -> Any:
     if not preset:
         return data
     data = copy.deepcopy(data)
-    mesh = data.setdefault("mesh", {})
-    if isinstance(mesh, dict):
-        for key, value in preset["mesh"].items():
-            mesh.setdefault(key, value)
-    stepping = data["solver"].setdefault("time_stepping", {}) if isinstance(data.get("solver"), dict) else None
-    if isinstance(stepping, dict):
-        for key, value in preset["time_stepping"].items():
-            stepping.setdefault(key, value)
+    for section, values in (("mesh", preset["mesh"]), ("time_stepping", preset["time_stepping"])):
+        if not values:
+            continue
+        # a preset with values was named in `solver`, so it is a mapping
+        target = data.setdefault("mesh", {}) if section == "mesh" else data["solver"].setdefault(section, {})
+        if isinstance(target, dict):  # anything else is for the schema to reject
+            for key, value in values.items():
+                target.setdefault(key, value)
     return data

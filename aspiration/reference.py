@@ -123,9 +123,8 @@ def _bounds(metadata) -> str:
     low = high = ""
     extra = []
     for item in metadata:
-        if isinstance(item, FieldInfo):
-            item = _bounds(item.metadata)
-            extra.append(item) if item else None
+        if isinstance(item, FieldInfo):  # an Annotated[..., Field(...)] nested in the metadata
+            extra += [b for b in [_bounds(item.metadata)] if b]
             continue
         if isinstance(item, Gt):
             low = f"> {item.gt:g}"
