@@ -163,10 +163,10 @@ class Loading(Strict):
 class MeshSettings(Strict):
     """Element sizes are in units of the pipette inner radius Rp."""
 
-    element: Literal["quadrilateral", "triangle"] = "quadrilateral"
-    mouth_size_over_Rp: Annotated[float, Field(gt=0, le=0.5)] = 0.05
+    element: Literal["quadrilateral", "triangle"] = "triangle"
+    mouth_size_over_Rp: Annotated[float, Field(gt=0, le=0.5)] = 0.07
     tongue_size_over_Rp: Annotated[float, Field(gt=0, le=1.0)] | None = None
-    bulk_size_over_Rp: Annotated[float, Field(gt=0)] = 0.5
+    bulk_size_over_Rp: Annotated[float, Field(gt=0)] = 0.7
     refinement: Annotated[int, Field(ge=0, le=5)] = 0
     quadrature_degree: Annotated[int, Field(ge=2, le=12)] = 4
     mouth_band_over_Rp: Annotated[float, Field(gt=0)] = 1.0

@@ -4,9 +4,11 @@ A preset fills in the mesh and time-tolerance keys a scene does not set itself; 
 scene sets win. The values are the cheapest settings that `make bench` (docs/benchmarks.md)
 showed to meet each target on the examples:
 
-- fast, 2%: P2/P1 triangles, mouth 0.07 Rp (the Q2/Q1 quads at 0.07 do not finish the
-  elastic example to dp/E ~ 1), time tolerances 4x looser than the default;
-- default, 0.5%: Q2/Q1 quads, mouth 0.05 Rp, the default time tolerances;
+- fast, 2%: the default mesh (P2/P1 triangles at mouth 0.1 Rp do not finish the elastic
+  example to dp/E ~ 1), time tolerances 4x looser than the default;
+- default, 0.5%: the schema's defaults, P2/P1 triangles at mouth 0.07 Rp (on the bench's Pareto
+  front; Q2/Q1 quads at 0.05 Rp are as accurate at about twice the time) and the default time
+  tolerances;
 - reference, 0.05%: P2/P1 triangles, mouth 0.025 Rp (finer quads crease earlier, see
   docs/robustness.md), time tolerances 16x tighter.
 """
@@ -20,7 +22,7 @@ TARGETS = {"fast": 2e-2, "default": 5e-3, "reference": 5e-4}  # relative error o
 
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "fast": {
-        "mesh": {"element": "triangle", "mouth_size_over_Rp": 0.07, "bulk_size_over_Rp": 0.7},
+        "mesh": {},
         "time_stepping": {"stress_tolerance_over_G": 4e-3, "volume_tolerance": 1.2e-2},
     },
     "default": {"mesh": {}, "time_stepping": {}},

@@ -22,10 +22,10 @@ def test_preset_sets_the_mesh_and_the_time_tolerances(name):
 
 
 def test_keys_the_scene_sets_win_over_the_preset():
-    scene = parse_scene(scene_dict(solver={"accuracy": "fast", "time_stepping": {"volume_tolerance": 1e-4}},
+    scene = parse_scene(scene_dict(solver={"accuracy": "reference", "time_stepping": {"volume_tolerance": 1e-4}},
                                    mesh={"mouth_size_over_Rp": 0.04}))
     assert scene.mesh.mouth_size_over_Rp == 0.04
-    assert scene.mesh.element == "triangle"  # not set by the scene: the preset's
+    assert scene.mesh.bulk_size_over_Rp == PRESETS["reference"]["mesh"]["bulk_size_over_Rp"]  # not set: the preset's
     assert scene.solver.time_stepping.volume_tolerance == 1e-4
 
 

@@ -68,14 +68,17 @@ def test_release_recovers_the_tare_shape(tmp_path):
 def test_time_integration_converges_at_second_order_on_the_scene(tmp_path):
     """Fixed steps dt, dt/2, dt/4 on the aspiration scene (lambda = 2 s, fast creep): L at the
     end of the hold converges at order 2 (within 0.2). A plain penalty keeps the contact path
-    independent, so the only step dependence left is the time integration. (On
+    independent, so the only step dependence left is the time integration. Quads: on the
+    triangles at mouth 0.07 the contact noise on L (about 2e-6 Rp) is the size of the dt/4
+    difference. (On
     examples/creep.yaml itself the time error at the end of a 20 s hold is below 5e-5 Rp even
     with dt = lambda / 2, under the contact's noise floor, so the order cannot be read there.)"""
     protocol = [{"ramp_to_Pa": 120.0, "over_s": 1.0}, {"hold_s": 4.0}]
     ends = []
     for dt in (0.5, 0.25, 0.125):
         data = viscoelastic(1.0, 2.0, protocol, solver__time_stepping={"fixed_step_s": dt},
-                            solver__contact={"augmented": False, "max_penetration_over_Rp": 0.01})
+                            solver__contact={"augmented": False, "max_penetration_over_Rp": 0.01},
+                            mesh__element="quadrilateral")
         ends.append(run(tmp_path / str(dt), data).states[-1].length)
     coarse, medium, fine = ends
     order = np.log2(abs(coarse - medium) / abs(medium - fine))

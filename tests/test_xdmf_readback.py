@@ -59,7 +59,8 @@ def test_mesh_is_the_quadratic_cell_in_um(run):
     domain = _xdmf(out)
     (mesh,) = [g for g in domain.findall("Grid") if g.get("GridType") == "Uniform"]
     topology, geometry = mesh.find("Topology"), mesh.find("Geometry")
-    assert topology.get("TopologyType") == "Quadrilateral_9"
+    topology_type, nodes_per_cell = {"quadrilateral": ("Quadrilateral_9", 9), "triangle": ("Triangle_6", 6)}[scene.mesh.element]
+    assert topology.get("TopologyType") == topology_type
     assert geometry.get("GeometryType") == "XY"  # (r, z): no third coordinate in the file
     with h5py.File(out / "fields.h5", "r") as h5:
         file, path = _h5_path(geometry.find("DataItem"))
@@ -68,7 +69,7 @@ def test_mesh_is_the_quadratic_cell_in_um(run):
         cells = h5[_h5_path(topology.find("DataItem"))[1]][...]
     n_cells = int(topology.get("NumberOfElements"))
     assert x.shape == tuple(int(d) for d in geometry.find("DataItem").get("Dimensions").split()) and x.shape[1] == 2
-    assert cells.shape == (n_cells, 9) and cells.min() == 0 and cells.max() == len(x) - 1
+    assert cells.shape == (n_cells, nodes_per_cell) and cells.min() == 0 and cells.max() == len(x) - 1
 
     # in um: the undeformed sphere (units of Rp inside the solver) scaled by Rp
     rp = scene.pipette.inner_radius_um
