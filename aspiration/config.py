@@ -34,6 +34,9 @@ class Pipette(Strict):
     inner_diameter_um: Positive
     wall_thickness_um: Positive | None = Field(None, description="default: half the inner radius")
     corner_radius_um: Positive | None = Field(None, description="mouth fillet; default 0.15 Rp (spec §2)")
+    outer_corner_radius_um: Positive | None = Field(
+        None, description="fillet of the wall's outer edge (r = Ro, z = 0); default none: sharp, as in spec §2 "
+                          "(docs/robustness.md: a cell aspirated far wraps around it)")
 
     @property
     def inner_radius_um(self) -> float:
@@ -59,6 +62,12 @@ class Pipette(Strict):
                 f"pipette.corner_radius_um = {self.corner_um:g} must be at most half the inner radius "
                 f"({0.5 * self.inner_radius_um:g} um)"
             )
+        outer = self.outer_corner_radius_um
+        if outer is not None and self.corner_um + outer > self.wall_um:
+            raise ValueError(
+                f"pipette.outer_corner_radius_um = {outer:g} plus the mouth fillet {self.corner_um:g} must not exceed "
+                f"pipette.wall_thickness_um = {self.wall_um:g}: both fillets have to fit on the end face"
+            )
         return self
 
 
@@ -68,6 +77,9 @@ class NeoHookeanMaterial(Strict):
     model: Literal["neo-hookean"]
     youngs_modulus_Pa: Positive
     poissons_ratio: Annotated[float, Field(ge=0.0, le=0.5, allow_inf_nan=False)]
+    volumetric: Literal["quadratic", "log"] = Field(
+        "quadratic", description="volumetric energy: quadratic, kappa/2 (J - 1)^2 as in (S4); log, kappa/2 (ln J)^2, "
+                                 "the same to second order but with a barrier as J -> 0 (docs/robustness.md)")
 
     @property
     def shear_modulus_Pa(self) -> float:

@@ -27,6 +27,7 @@ class Geometry:
     corner_radius: float
     outer_radius: float
     quadrature_degree: int
+    outer_corner_radius: float | None = None  # None: the sharp outer corner of spec §2
 
     @property
     def mesh(self) -> dolfinx.mesh.Mesh:
@@ -84,4 +85,6 @@ def build_geometry(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Geometry:
         comm=comm,
     )
     outer = 1.0 + scales.length(scene.pipette.wall_um)
-    return Geometry(cell_mesh, corner, outer, m.quadrature_degree)
+    outer_corner = scene.pipette.outer_corner_radius_um
+    return Geometry(cell_mesh, corner, outer, m.quadrature_degree,
+                    None if outer_corner is None else scales.length(outer_corner))

@@ -85,7 +85,7 @@ class AspirationProblem:
         """The neo-Hookean stress: (S4)/(S5) with the u-p pressure, or the skeleton's (S4)."""
         F = self.deformation_gradient
         if self.darcy is not None:
-            return self.material.cauchy_stress(F, -(ufl.det(F) - 1) / self.material.inverse_bulk_modulus)
+            return self.material.cauchy_stress(F, self.material.constrained_pressure(F))
         return self.material.cauchy_stress(F, self.pressure)
 
     def cauchy_stress(self):
@@ -125,7 +125,7 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
 
     nu = scene.material.poissons_ratio
     inverse_bulk = 3 * (1 - 2 * nu) / scales.youngs_over_shear  # G / kappa from (S3)
-    material = NeoHookean(constant(1.0), constant(inverse_bulk))
+    material = NeoHookean(constant(1.0), constant(inverse_bulk), scene.material.volumetric)
     contact_cfg = scene.solver.contact
     knobs = Knobs(
         suction=constant(0.0),
@@ -134,7 +134,8 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
         seal_angle=constant(0.0),
         seal_half_width=constant(math.radians(scene.solver.seal.half_width_deg)),
     )
-    profile = PipetteProfile(constant(geometry.corner_radius), constant(geometry.outer_radius))
+    outer_corner = None if geometry.outer_corner_radius is None else constant(geometry.outer_corner_radius)
+    profile = PipetteProfile(constant(geometry.corner_radius), constant(geometry.outer_radius), outer_corner)
     multiplier = fem.Function(fem.functionspace(mesh, ("Lagrange", 2)), name="contact_multiplier")
     contact = AugmentedLagrangianContact(
         profile, knobs.penalty, constant(scales.from_E(contact_cfg.smoothing_band_E)), multiplier

@@ -4,6 +4,9 @@ The pipette wall is the convex strip 1 <= r <= Ro, z >= 0 whose inner mouth edge
 a fillet of radius rf centred at (1 + rf, rf). Its signed distance g(x) (positive outside) is:
     fillet zone (r < 1 + rf and z < rf):  |x - c| - rf
     elsewhere:                             max(-z, 1 - r, r - Ro)
+An optional outer fillet of radius ro (not in the spec: its wall has a sharp outer corner)
+rounds the outer edge the same way, centred at (Ro - ro, ro):
+    outer fillet zone (r > Ro - ro and z < ro):  |x - c_o| - ro
 which is exact outside the wall (where the force vanishes anyway), continuous with a
 continuous normal across the zone boundaries, and the exact depth for shallow penetration.
 
@@ -27,23 +30,39 @@ import ufl
 
 @dataclass(frozen=True)
 class PipetteProfile:
-    """Pipette of inner radius 1, mouth fillet radius rf and outer radius Ro (units of Rp)."""
+    """Pipette of inner radius 1, mouth fillet radius rf and outer radius Ro (units of Rp); an
+    outer fillet of radius ro (None: the sharp outer corner of spec §2) rounds the other edge."""
 
     corner_radius: object
     outer_radius: object
+    outer_corner_radius: object = None
 
     @property
     def fillet_centre(self) -> tuple[object, object]:
         return (1 + self.corner_radius, self.corner_radius)
 
+    @property
+    def outer_fillet_centre(self) -> tuple[object, object]:
+        return (self.outer_radius - self.outer_corner_radius, self.outer_corner_radius)
+
     def gap(self, x) -> ufl.core.expr.Expr:
         """Signed distance from the current point x to the wall (positive outside)."""
         r, z = x[0], x[1]
-        cr, cz = self.fillet_centre
-        fillet = ufl.sqrt((r - cr) ** 2 + (z - cz) ** 2) - self.corner_radius
         strip = ufl.max_value(ufl.max_value(-z, 1 - r), r - self.outer_radius)
-        in_fillet_zone = ufl.And(ufl.lt(r, cr), ufl.lt(z, cz))
-        return ufl.conditional(in_fillet_zone, fillet, strip)
+        cr, cz = self.fillet_centre
+        gap = ufl.conditional(ufl.And(ufl.lt(r, cr), ufl.lt(z, cz)), _arc_distance(r, z, cr, cz, self.corner_radius),
+                              strip)
+        if self.outer_corner_radius is None:
+            return gap
+        # the same construction mirrored: the zones are disjoint (config: rf + ro <= wall)
+        orr, oz = self.outer_fillet_centre
+        return ufl.conditional(ufl.And(ufl.gt(r, orr), ufl.lt(z, oz)),
+                               _arc_distance(r, z, orr, oz, self.outer_corner_radius), gap)
+
+
+def _arc_distance(r, z, cr, cz, radius) -> ufl.core.expr.Expr:
+    """Signed distance to a fillet of the given radius centred at (cr, cz): |x - c| - radius."""
+    return ufl.sqrt((r - cr) ** 2 + (z - cz) ** 2) - radius
 
 
 def smooth_ramp(s, band) -> ufl.core.expr.Expr:
