@@ -35,8 +35,8 @@ class Pipette(Strict):
     wall_thickness_um: Positive | None = Field(None, description="default: half the inner radius")
     corner_radius_um: Positive | None = Field(None, description="mouth fillet; default 0.15 Rp (spec §2)")
     outer_corner_radius_um: Positive | None = Field(
-        None, description="fillet of the wall's outer edge (r = Ro, z = 0); default none: sharp, as in spec §2 "
-                          "(docs/robustness.md: a cell aspirated far wraps around it)")
+        None, description="fillet of the wall's outer edge (r = Ro, z = 0); default none: sharp, as in "
+                          "spec §2 (docs/robustness.md: a cell aspirated far wraps around it)")
 
     @property
     def inner_radius_um(self) -> float:
@@ -78,8 +78,9 @@ class NeoHookeanMaterial(Strict):
     youngs_modulus_Pa: Positive
     poissons_ratio: Annotated[float, Field(ge=0.0, le=0.5, allow_inf_nan=False)]
     volumetric: Literal["quadratic", "log"] = Field(
-        "quadratic", description="volumetric energy: quadratic, kappa/2 (J - 1)^2 as in (S4); log, kappa/2 (ln J)^2, "
-                                 "the same to second order but with a barrier as J -> 0 (docs/robustness.md)")
+        "quadratic", description="volumetric energy U(J): quadratic, kappa/2 (J - 1)^2 as in (S4); log, "
+                                 "kappa/4 (J^2 - 1 - 2 ln J), the same to second order in J - 1 but with a barrier "
+                                 "as J -> 0 (not in the spec; docs/robustness.md)")
 
     @property
     def shear_modulus_Pa(self) -> float:

@@ -2,7 +2,8 @@
 
 The wall is the profile of forms/contact.py's PipetteProfile scaled by Rp: in the r-z plane it
 occupies Rp <= r <= Ro = Rp + wall, z >= 0, with the inner mouth edge rounded by a fillet of
-radius rf centred at (Rp + rf, rf). The cell is in z < 0 (its tip is aspirated into z > 0).
+radius rf centred at (Rp + rf, rf), and the outer edge by an outer fillet of radius ro centred at
+(Ro - ro, ro) when pipette.outer_corner_radius_um is set (else sharp). The cell is in z < 0 (its tip is aspirated into z > 0).
 The outline is cut off at a height of HEIGHT_OVER_RP Rp above the mouth.
 
 pipette.csv: columns r_um,z_um, a closed polygon (the first point repeated at the end).
@@ -25,23 +26,31 @@ FILLET_SEGMENTS = 32
 
 
 def pipette_outline(scene: Scene) -> list[tuple[float, float]]:
-    """The wall outline (r_um, z_um) in order: down the bore from the top, around the fillet,
-    out along the end face, up the outer wall; the closing edge across the top is implied."""
-    rp = scene.pipette.inner_radius_um
-    rf = scene.pipette.corner_um
-    ro = rp + scene.pipette.wall_um
-    height = HEIGHT_OVER_RP * rp
-    cr, cz = rp + rf, rf
-    points = [(rp, height)]
-    # the fillet from (Rp, rf) (angle pi, tangent to the bore) to (Rp + rf, 0) (angle 3pi/2,
-    # tangent to the end face)
-    for k in range(FILLET_SEGMENTS + 1):
-        angle = math.pi + 0.5 * math.pi * k / FILLET_SEGMENTS
-        points.append((cr + rf * math.cos(angle), cz + rf * math.sin(angle)))
-    points[1] = (rp, rf)  # exact end points (cos/sin round-off)
-    points[-1] = (cr, 0.0)
-    points += [(ro, 0.0), (ro, height)]
-    return points
+    """The wall outline (r_um, z_um) of the scene, cut off HEIGHT_OVER_RP Rp above the mouth."""
+    p = scene.pipette
+    return wall_outline(p.inner_radius_um, p.wall_um, p.corner_um, p.outer_corner_radius_um,
+                        HEIGHT_OVER_RP * p.inner_radius_um)
+
+
+def wall_outline(rp: float, wall: float, rf: float, outer_rf: float | None, height: float) -> list[tuple[float, float]]:
+    """The wall outline in order: down the bore from the top, around the mouth fillet, out along
+    the end face, around the outer fillet (or the sharp outer corner when outer_rf is None), up
+    the outer wall; the closing edge across the top is implied. Any length unit."""
+    ro = rp + wall
+    # the mouth fillet from (Rp, rf) (angle pi, tangent to the bore) to (Rp + rf, 0) (3 pi/2)
+    points = [(rp, height), *_arc((rp + rf, rf), rf, math.pi, (rp, rf), (rp + rf, 0.0))]
+    if outer_rf is None:
+        points.append((ro, 0.0))
+    else:  # from (Ro - ro, 0) (3 pi/2, tangent to the end face) to (Ro, ro) (2 pi, tangent to the outside)
+        points += _arc((ro - outer_rf, outer_rf), outer_rf, 1.5 * math.pi, (ro - outer_rf, 0.0), (ro, outer_rf))
+    return [*points, (ro, height)]
+
+
+def _arc(centre, radius, start_angle, first, last) -> list[tuple[float, float]]:
+    """A quarter circle counter-clockwise from start_angle, with its end points given exactly
+    (cos/sin round-off would put them off the straight edges they join)."""
+    angles = [start_angle + 0.5 * math.pi * k / FILLET_SEGMENTS for k in range(1, FILLET_SEGMENTS)]
+    return [first, *((centre[0] + radius * math.cos(a), centre[1] + radius * math.sin(a)) for a in angles), last]
 
 
 def write_pipette_outline(out_dir: Path, scene: Scene, comm) -> None:

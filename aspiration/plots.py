@@ -17,6 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from aspiration.outline import wall_outline  # noqa: E402
 from aspiration.half_space import AVERAGE_CELL, sato_length_over_Rp, theret_length_over_Rp  # noqa: E402
 
 log = logging.getLogger("aspiration")
@@ -415,17 +416,14 @@ def _state_title(t: float, columns: dict[str, np.ndarray], summary: dict) -> str
 
 
 def _pipette_wall_um(summary: dict) -> np.ndarray:
-    """The wall section at r > 0 as a closed polygon (r, z) in um, cut at a height far above
-    any plot: down the bore, around the mouth fillet, out along the end face, up the outside."""
+    """The wall section at r > 0 as a closed polygon (r, z) in um (aspiration.outline's shape),
+    cut at a height far above any plot."""
     pipette = summary.get("inputs", {}).get("pipette", {})
     rp = float(summary["scales"]["Rp_um"])
     wall = pipette.get("wall_thickness_um") or 0.5 * rp  # the defaults of config.Pipette
     rf = pipette.get("corner_radius_um")
     rf = 0.15 * rp if rf is None else rf
-    top = 100.0 * rp
-    angles = np.linspace(math.pi, 1.5 * math.pi, 33)
-    fillet = np.column_stack([rp + rf + rf * np.cos(angles), rf + rf * np.sin(angles)])
-    return np.vstack([[rp, top], fillet, [rp + wall, 0.0], [rp + wall, top]])
+    return np.array(wall_outline(rp, wall, rf, pipette.get("outer_corner_radius_um"), 100.0 * rp))
 
 
 def _limits(panels: list[_Panel], wall: np.ndarray, summary: dict) -> tuple[float, float, float, float]:

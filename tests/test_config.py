@@ -28,6 +28,12 @@ def test_example_parses_with_defaults():
         ({"pipette__corner_radius_um": 2.0}, "pipette.corner_radius_um = 2 must be smaller than pipette.wall_thickness_um"),
         ({"output__times_s": [5.0]}, "output.times_s is for protocol runs"),
         ({"mesh__element": "hexahedron"}, "mesh.element = 'hexahedron': must be one of"),
+        ({"pipette__outer_corner_radius_um": 1.0},
+         "pipette.outer_corner_radius_um = 1 plus the mouth fillet 0.375 must not exceed pipette.wall_thickness_um"),
+        ({"pipette__outer_corner_radius_um": 0.0}, "pipette.outer_corner_radius_um = 0.0: must be > 0"),
+        ({"pipette__outer_corner_radius_um": "round"}, "pipette.outer_corner_radius_um = 'round': must be a number"),
+        ({"material__volumetric": "cubic"}, "material.volumetric = 'cubic': must be one of 'quadratic' or 'log'"),
+        ({"material__volumetric": None}, "material.volumetric = None: must be one of 'quadratic' or 'log'"),
         ({"material__model": "biphasic", "material__permeability_m4_per_Ns": 1e-15, "material__beta": 1.0,
           "loading__pressures_Pa": None, "loading__protocol": [{"hold_s": 1.0}]},
          "material.beta belongs to solid: viscoelastic"),
@@ -42,6 +48,14 @@ def test_bad_scene_is_one_clear_line(change, expected):
     message = str(info.value)
     assert "\n" not in message
     assert expected in message
+
+
+def test_model_options_are_off_by_default():
+    """The sharp outer corner of spec §2 and (S4)'s volumetric energy, unless a scene asks."""
+    scene = parse_scene(scene_dict())
+    assert scene.pipette.outer_corner_radius_um is None and scene.material.volumetric == "quadratic"
+    rounded = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.875, material__volumetric="log"))
+    assert rounded.pipette.outer_corner_radius_um == 0.875 and rounded.material.volumetric == "log"
 
 
 def test_missing_key_is_named():

@@ -4,14 +4,20 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import signal
 import subprocess
 import sys
 import time
 
+import numpy as np
+import pytest
 import yaml
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, main
+from aspiration.config import parse_scene
+from aspiration.outline import pipette_outline
+from aspiration.plots import _pipette_wall_um
 from conftest import EXAMPLES, scene_dict
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "output__fields": False,
@@ -61,3 +67,17 @@ def test_progress_line_per_state_and_quiet_under_q(tmp_path, capfd):
     assert main(["-q", "run", str(config), "--out", str(tmp_path / "quiet")]) == 0
     captured = capfd.readouterr()
     assert captured.err.strip() == "" and "ETA" not in captured.out
+
+
+def test_outline_draws_the_outer_fillet_as_the_contact_sees_it():
+    """pipette.csv/vtk and the plots' wall follow pipette.outer_corner_radius_um (forms.contact)."""
+    scene = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.625))
+    rp, ro, rof = 2.5, 3.75, 0.625
+    points = pipette_outline(scene)
+    assert (ro - rof, 0.0) in points and (ro, rof) in points and (ro, 0.0) not in points
+    arc = np.array([p for p in points if p[0] >= ro - rof and p[1] <= rof])
+    assert len(arc) > 8
+    assert np.hypot(arc[:, 0] - (ro - rof), arc[:, 1] - rof) == pytest.approx(rof, rel=1e-12)
+    summary = {"inputs": scene.model_dump(mode="json"), "scales": {"Rp_um": rp}}
+    wall = _pipette_wall_um(summary)
+    assert np.allclose(wall[1:-1], np.array(points[1:-1])) and math.isclose(wall[-1, 0], ro)
