@@ -24,9 +24,16 @@ def dp(over_E: float) -> float:
     return over_E * E
 
 
+# L/Rp >= 3 needs the lip rounder than the spec's rf = 0.15 Rp and both model options, off by default
+# (docs/robustness.md): a mouth fillet of 0.25 Rp, an outer fillet of 0.25 Rp (together they round
+# the whole end of the spec's wall) and the volumetric energy with a barrier.
+ROUNDED_WALL = {"inner_diameter_um": 5.0, "wall_thickness_um": 1.25, "corner_radius_um": 0.625,
+                "outer_corner_radius_um": 0.625}
+
 CASES = {
     # name: (scene changes, what a converged run must also satisfy)
-    "large aspiration L/Rp >= 3": dict(material=ELASTIC, loading__pressures_Pa=[dp(1.0), dp(2.0), dp(3.0)]),
+    "large aspiration L/Rp >= 3": dict(material={**ELASTIC, "volumetric": "log"}, pipette=ROUNDED_WALL,
+                                       loading__pressures_Pa=[dp(1.0), dp(2.0), dp(3.0)]),
     "dp/E = 2": dict(material=ELASTIC, loading__pressures_Pa=[dp(1.0), dp(2.0)]),
     "nu = 0.5 exactly": dict(material={**ELASTIC, "poissons_ratio": 0.5}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
     "nu = 0.499": dict(material={**ELASTIC, "poissons_ratio": 0.499}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
@@ -47,6 +54,9 @@ CASES = {
                                       loading__protocol=[{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 180.0},
                                                          {"ramp_to_Pa": 0.0, "over_s": 0.5}, {"hold_s": 200.0}]),
 }
+# cases that must get at least this far (L/Rp), converged or not; the states up to there must pass
+# the physical checks
+MUST_REACH = {"large aspiration L/Rp >= 3": 3.0}
 CI = {"dp/E = 2", "nu = 0.5 exactly", "Dc/Dp = 1.3", "k = 1e-20", "lambda = 0.01 s, 1 s steps",
       "pressure step, biphasic"}
 
@@ -60,13 +70,13 @@ def rows(directory):
         return list(csv.DictReader(f))
 
 
-def check_physics(result, directory, protocol):
+def check_physics(states, protocol):
     """Converged: no penetration beyond the accepted tolerance, a bounded volume, L monotone
     in a monotone loading (each segment), and finite everywhere."""
-    lengths = np.array([s.length for s in result.states])
+    lengths = np.array([s.length for s in states])
     assert np.all(np.isfinite(lengths))
-    assert max(s.penetration for s in result.states) <= 2e-3  # Rp; the warning threshold is 1e-3
-    assert all(0.5 < 1 + s.volume_change < 1.01 for s in result.states)  # compression at most
+    assert max(s.penetration for s in states) <= 2e-3  # Rp; the warning threshold is 1e-3
+    assert all(0.5 < 1 + s.volume_change < 1.01 for s in states)  # compression at most
     if protocol is None:
         assert np.all(np.diff(lengths) > -1e-4)
 
@@ -93,8 +103,12 @@ def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
     record_property("outcome", f"{result.status}: max L/Rp = {reached:.3f}; {result.message}")
     print(f"\nHARD {name}: {result.status}, max L/Rp = {reached:.3f}, states = {len(result.states)}; {result.message}")
     if result.status == "completed":
-        check_physics(result, tmp_path, changes.get("loading__protocol"))
+        check_physics(result.states, changes.get("loading__protocol"))
     else:
         check_clean_stop(result, tmp_path)
+    if name in MUST_REACH:
+        assert reached >= MUST_REACH[name]
+        first = next(i for i, s in enumerate(result.states) if s.length >= MUST_REACH[name])
+        check_physics(result.states[:first + 1], None)
     if name == "release after a long hold" and result.status == "completed":
         assert result.states[-1].length < 0.05  # recovers (Rp)
