@@ -22,7 +22,7 @@ from __future__ import annotations
 import logging
 import math
 import signal
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from mpi4py import MPI
@@ -45,6 +45,7 @@ log = logging.getLogger("aspiration")
 
 MAX_SEAL_RESOLVES = 3
 MAX_UZAWA_PASSES = 2
+MIN_PENALTY_RATIO = 1.05  # the seating penalty steps are cut down to this before seating gives up
 
 
 class RunFailed(RuntimeError):
@@ -152,6 +153,11 @@ class Equilibrium:
             if not report.converged:
                 break
             self.contact.update()
+            if not seating and self.contact.arc() is None:
+                # a cell under suction cannot float free: Newton found the spurious rigid-motion
+                # branch (a fast release overshot it out of the mouth), so this step failed
+                reports[-1] = replace(report, converged=False, reason="lost contact with the pipette")
+                break
             tried_seals.append(float(knobs.seal_angle.value))
             # while seating the seal only shapes the path: it need not settle on a narrow arc
             settle = not seating or len(tried_seals) <= MAX_SEAL_RESOLVES
@@ -183,10 +189,8 @@ class Equilibrium:
         re-solve if the band used for this solve was not inside the arc. A seal that comes back
         to one tried before (a 2-cycle: the arc moves with the seal) goes to the middle instead."""
         arc = self.contact.arc()
-        if arc is None:
-            if seating:
-                return False
-            raise RunFailed("the cell lost contact with the pipette (no contact pressure anywhere)")
+        if arc is None:  # while seating only: solve() fails a loading step that loses contact
+            return False
         first, centroid, last = arc
         knobs = self.problem.knobs
         used, half = float(knobs.seal_angle.value), float(knobs.seal_half_width.value)
@@ -292,12 +296,7 @@ class AspirationRun:
             reports += rs
             if not ok:
                 raise RunFailed(f"seating failed with the axial spring at {k:g} E/Rp ({rs[-1].reason})")
-        for penalty in _geometric_ladder(float(knobs.penalty.value), working_penalty):
-            knobs.penalty.value = penalty
-            ok, rs = self.eq.solve(self.eq.loading, seating=True)
-            reports += rs
-            if not ok:
-                raise RunFailed(f"seating failed without the spring at penalty {sc.to_over_E(penalty):.3g} E/Rp")
+        reports += self._raise_penalty(working_penalty)
         ok, rs = self.eq.solve(self.eq.loading)  # the tare itself, with the penetration checks
         reports += rs
         if not ok:
@@ -318,6 +317,25 @@ class AspirationRun:
                 self._continue_to(self.scales.stress(target_Pa), controller)
         else:
             self._follow_protocol()
+
+    def _raise_penalty(self, working: float) -> list[NewtonReport]:
+        """Continue the contact penalty from the soft seating value to the working one in
+        geometric steps (sqrt 10), each solve starting from the last; a failed step is retried
+        with the square root of its ratio (a small cell on the lip needs 1.33)."""
+        knobs, sc = self.problem.knobs, self.scales
+        current, ratio = float(knobs.penalty.value), math.sqrt(10.0)
+        reports: list[NewtonReport] = []
+        while current < working * (1 - 1e-12):
+            target = min(current * ratio, working)
+            knobs.penalty.value = target
+            ok, rs = self.eq.solve(self.eq.loading, seating=True)
+            reports += rs
+            if ok:
+                current = target
+            elif (ratio := math.sqrt(ratio)) < MIN_PENALTY_RATIO:
+                raise RunFailed(f"seating failed without the spring at penalty {sc.to_over_E(target):.3g} E/Rp "
+                                f"(from {sc.to_over_E(current):.3g} E/Rp; {rs[-1].reason})")
+        return reports
 
     # -- equilibria -------------------------------------------------------------------------
     def _continue_to(self, target: float, controller: StepController) -> None:
@@ -444,13 +462,3 @@ def newton_effort(reports: list[NewtonReport]) -> int:
     solution; summing them would read a state with several re-solves as a hard one, and keep
     the increment from ever growing again (it crawled at 2.5e-5 dp/E for thousands of states)."""
     return max((r.iterations for r in reports), default=0)
-
-
-def _geometric_ladder(start: float, stop: float, ratio: float = math.sqrt(10.0)) -> list[float]:
-    """start, start*ratio, ... up to and including stop."""
-    values = [start]
-    while values[-1] * ratio < stop * (1 - 1e-9):
-        values.append(values[-1] * ratio)
-    if not math.isclose(values[-1], stop):
-        values.append(stop)
-    return values

@@ -61,7 +61,7 @@ CASES = {
 # the physical checks
 MUST_REACH = {"large aspiration L/Rp >= 3": 3.0}
 CI = {"dp/E = 2", "nu = 0.5 exactly", "Dc/Dp = 1.3", "k = 1e-20", "lambda = 0.01 s, 1 s steps",
-      "pressure step, biphasic"}
+      "pressure step, biphasic", "release after a long hold"}
 
 
 def _param(name):
