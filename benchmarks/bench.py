@@ -44,6 +44,8 @@ def process_times(work: Path) -> list[dict]:
         summary = json.loads((work / f"{name}-warm" / "summary.json").read_text())
         rows.append({"example": name, "cold_s": cold, "warm_s": warm, **summary["wall_time_s"],
                      "states": summary["converged_states"], "newton": summary["newton"]["loading"]["iterations"],
+                     "failed_steps": summary["newton"]["loading"]["failures"],
+                     "seating_newton": summary["newton"]["seating"]["iterations"],
                      "dofs": summary["mesh"]["dofs"], "final_L_over_Rp": summary["final"]["length_over_Rp"]})
     return rows
 
@@ -168,6 +170,46 @@ def richardson_reference(study: list[dict], family: str) -> tuple[list[float] | 
         f"{levels[1]['mouth']:g}, {levels[2]['mouth']:g} Rp, observed order {order:.2f}"
 
 
+def default_mesh() -> tuple[str, float]:
+    from aspiration.config import MeshSettings
+
+    mesh = MeshSettings()
+    return mesh.element, mesh.mouth_size_over_Rp
+
+
+def elastic_budget(process: list[dict], study: list[dict], default: tuple[str, float]) -> list[str]:
+    """What the warm elastic example spends, against the issue's 3 s target."""
+    run = next(r for r in process if r["example"] == "elastic")
+    level = next((r for r in study if (r["family"], r["mouth"]) == default), None)
+    startup = run["warm_s"] - run["mesh_s"] - run["jit_s"] - run["solve_s"] - run["io_s"]
+    its = run["newton"] + run["seating_newton"]
+    lines = ["", "## The elastic example against the 3 s target", "",
+             f"Warm, the whole process takes {run['warm_s']:.1f} s: {startup:.2f} s of Python start-up and imports "
+             f"(dolfinx, petsc4py, pydantic), {run['mesh_s'] + run['jit_s']:.2f} s of mesh and cached forms, "
+             f"{run['solve_s']:.2f} s of solve and {run['io_s']:.2f} s of output. The solve is {its} Newton "
+             f"iterations ({run['seating_newton']} of them seating) over {run['states']} states, "
+             f"{1e3 * run['solve_s'] / its:.1f} ms each, with {run['failed_steps']} steps cut back."]
+    if level is not None:
+        total = level.get("solve_s") or 1.0
+        lines[-1] += (f" On this mesh ({level['dofs']} dofs) an iteration is "
+                      f"{100 * level['jacobian_s'] / total:.0f}% Jacobian assembly and "
+                      f"{100 * level['factor_s'] / total:.0f}% LU factorisation (MUMPS, numeric only).")
+    lines += ["", "What bounds it: the number of iterations, not their cost. The contact front moves along the "
+              "fillet as the cell enters; steps larger than about 0.02 dp/E move it by more than an element "
+              "and Newton fails (the step is cut back), and every state starts with the multiplier update of the "
+              "augmented Lagrangian, worth 2-3 iterations even for a tiny step. Per iteration, the Jacobian of "
+              "the axisymmetric mixed neo-Hookean form with contact and the sparse LU are each a few ms at "
+              "these sizes. Tried and not taken (session 3): PETSc's own LU (nd, qmd, rcm orderings) and "
+              "SuperLU_dist are slower than MUMPS; MUMPS's orderings (AMD, AMF, PORD, SCOTCH, METIS) differ by "
+              "less than the run-to-run noise; a looser Newton tolerance (rtol 1e-6) saves about 20% of the "
+              "iterations but moves L by 4e-4 through the contact path; other step-controller targets (3-6 "
+              "iterations, growth 1.25-2) and Newton step limiters change the count by under 10%; backtracking "
+              "line searches, a lagged Jacobian and GMRES with a lagged LU stall at about 375 Pa.", "",
+              "So the contact bounds it: getting under 3 s would need fewer states (a contact "
+              "treatment whose active set can move several elements per step) rather than faster iterations."]
+    return lines
+
+
 def write_report(process: list[dict], study: list[dict], timing: list[dict], fit: dict) -> None:
     import matplotlib
 
@@ -239,14 +281,16 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
         "| family | mouth / Rp | cells | dofs | states | Newton its | wall (s) | error | Pareto |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
+    default = default_mesh()
     for r in study:
         if r["status"] != "completed" or len(r["L"]) != 5:
             lines.append(f"| {r['family']} | {r['mouth']:g} | {r['cells']} | {r['dofs']} | {r['states']} | "
                          f"{r['newton']} | {r['wall_s']:.1f} | did not finish | |")
             continue
         err = f"{r['error']:.1e}"
+        mark = ", ".join(m for m, on in (("yes", r in pareto), ("default", (r["family"], r["mouth"]) == default)) if on)
         lines.append(f"| {r['family']} | {r['mouth']:g} | {r['cells']} | {r['dofs']} | {r['states']} | "
-                     f"{r['newton']} | {r['wall_s']:.1f} | {err} | {'yes' if r in pareto else ''} |")
+                     f"{r['newton']} | {r['wall_s']:.1f} | {err} | {mark} |")
     lines += ["", "![error against time](benchmarks.png)", "",
               "## Cost per Newton iteration against the degrees of freedom", "",
               "From PETSc's event log around each run of the mesh study: the Jacobian and residual assembly, the LU "
@@ -259,6 +303,7 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
         lines.append(f"| {r['family']} | {r['dofs']} | {r['per_iteration_ms']:.1f} | "
                      + " | ".join(f"{100 * r[k] / total:.0f}%" for k in
                                   ("jacobian_s", "residual_s", "factor_s", "lu_solve_s", "other_s")) + " |")
+    lines += elastic_budget(process, study, default)
     lines += ["", "## Time-step levels", "",
               "Each example with a shortened hold, over levels of its local time-error tolerance (the default is "
               "marked); error: the max over the sample times of the relative difference of L from the finest level.",

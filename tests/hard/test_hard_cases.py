@@ -59,7 +59,8 @@ CASES = {
 }
 # cases that must get at least this far (L/Rp), converged or not; the states up to there must pass
 # the physical checks
-MUST_REACH = {"large aspiration L/Rp >= 3": 3.0}
+MUST_REACH = {"large aspiration L/Rp >= 3": 3.0,
+              "Dc/Dp = 1.3": 0.3}  # seats only with the cut-back penalty ladder; 0.36 measured
 CI = {"dp/E = 2", "nu = 0.5 exactly", "Dc/Dp = 1.3", "k = 1e-20", "lambda = 0.01 s, 1 s steps",
       "pressure step, biphasic", "release after a long hold"}
 
