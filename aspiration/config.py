@@ -217,8 +217,9 @@ class TimeSteppingSettings(Strict):
     min_over_relaxation: Annotated[float, Field(gt=0)] = 1e-7
     max_over_relaxation: Annotated[float, Field(gt=0)] = 10.0
     ramp_steps: Annotated[int, Field(ge=1)] = 4
-    stress_tolerance_over_G: Positive = 1e-3
-    volume_tolerance: Positive = 3e-3  # local error of J per step (biphasic)
+    # make bench: 4x tighter changes L(t) by less than the contact noise floor (1e-4 creep, 6e-4 biphasic)
+    stress_tolerance_over_G: Positive = 4e-3
+    volume_tolerance: Positive = 1.2e-2  # local error of J per step (biphasic)
     fixed_step_s: Positive | None = Field(None, description="constant steps (verification); no adaptivity")
 
 

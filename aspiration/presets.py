@@ -10,7 +10,7 @@ showed to meet each target on the examples:
   front; Q2/Q1 quads at 0.05 Rp are as accurate at about twice the time) and the default time
   tolerances;
 - reference, 0.05%: P2/P1 triangles, mouth 0.025 Rp (finer quads crease earlier, see
-  docs/robustness.md), time tolerances 16x tighter.
+  docs/robustness.md), time tolerances 64x tighter.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ TARGETS = {"fast": 2e-2, "default": 5e-3, "reference": 5e-4}  # relative error o
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "fast": {
         "mesh": {},
-        "time_stepping": {"stress_tolerance_over_G": 4e-3, "volume_tolerance": 1.2e-2},
+        "time_stepping": {"stress_tolerance_over_G": 1.6e-2, "volume_tolerance": 4.8e-2},
     },
     "default": {"mesh": {}, "time_stepping": {}},
     "reference": {

@@ -111,8 +111,8 @@ def accuracy_cost(work: Path) -> list[dict]:
 
 
 TIME_STUDIES = {  # example: (hold_s, sample times, tolerance key, tolerances; the default second)
-    "creep": (60.0, [0.5, 5.0, 10.0, 20.0, 40.0, 60.5], "stress_tolerance_over_G", [4e-3, 1e-3, 2.5e-4, 6.25e-5]),
-    "biphasic": (10.0, [0.5, 1.0, 2.0, 5.0, 10.5], "volume_tolerance", [1.2e-2, 3e-3, 7.5e-4, 1.9e-4]),
+    "creep": (60.0, [0.5, 5.0, 10.0, 20.0, 40.0, 60.5], "stress_tolerance_over_G", [1.6e-2, 4e-3, 1e-3, 6.25e-5]),
+    "biphasic": (10.0, [0.5, 1.0, 2.0, 5.0, 10.5], "volume_tolerance", [4.8e-2, 1.2e-2, 3e-3, 1.9e-4]),
 }
 
 
