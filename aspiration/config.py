@@ -81,6 +81,10 @@ class NeoHookeanMaterial(Strict):
         "quadratic", description="volumetric energy U(J): quadratic, kappa/2 (J - 1)^2 as in (S4); log, "
                                  "kappa/4 (J^2 - 1 - 2 ln J), the same to second order in J - 1 but with a barrier "
                                  "as J -> 0 (not in the spec; docs/robustness.md)")
+    cortical_tension_N_per_m: NonNegative = Field(
+        0.0, description="isotropic tension gamma of the cell's surface (the cortex), energy gamma x current area, "
+                         "on the whole cell surface; 0 = off, as in the spec (cells: about 1e-5 to 1e-3; "
+                         "docs/robustness.md)")
 
     @property
     def shear_modulus_Pa(self) -> float:

@@ -1,8 +1,8 @@
 """Compose forms/ into the aspiration problem of a scene: fields, residuals, and their knobs.
 
 Only what the scene needs is built. An elastic scene has the mixed u-p neo-Hookean solid,
-suction on the lumen side of the seal and penalty contact; the seating residual adds the axial
-spring. Every parameter that changes during a run (suction, penalty, spring, seal angle) is a
+suction on the lumen side of the seal and penalty contact, and the cortical tension if it is on;
+the seating residual adds the axial spring. Every parameter that changes during a run (suction, penalty, spring, seal angle) is a
 Constant, so each residual compiles once per element family and is reused.
 """
 
@@ -30,6 +30,7 @@ from forms.biphasic import Darcy, cell_size, free_surface_weight, total_first_pi
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import Seal, angle_of_point, suction_work
 from forms.spring import axial_spring_energy
+from forms.surface_tension import surface_energy
 from meshes import Tags
 
 
@@ -168,6 +169,11 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
         if maxwell_piola is not None:
             solid += stress_power(maxwell_piola, v, X) * dx
     residual = solid + contact_work + suction
+    tension = scales.tension(scene.material.cortical_tension_N_per_m)
+    if tension > 0:  # off (the spec's model): nothing reaches the forms
+        # on the whole cell surface, touching the glass or not; a total traction for the biphasic cell
+        residual += ufl.derivative(surface_energy(constant(tension), u, X, N) * geometry.ds_outer, w,
+                                   ufl.TestFunction(W))
     spring = ufl.derivative(axial_spring_energy(knobs.spring, u) * R * geometry.ds_outer, w, ufl.TestFunction(W))
 
     axis = geometry.facet_tags.find(int(Tags.AXIS))

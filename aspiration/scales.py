@@ -33,6 +33,10 @@ class Scales:
     def to_Pa(self, stress: float) -> float:
         return stress * self.stress_Pa
 
+    def tension(self, value_N_per_m: float) -> float:
+        """A surface tension in units of G Rp."""
+        return value_N_per_m / (self.stress_Pa * self.length_um * 1e-6)
+
     def from_E(self, value_over_E: float) -> float:
         """A quantity given in units of E (per Rp where needed), in units of G."""
         return value_over_E * self.youngs_over_shear

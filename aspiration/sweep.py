@@ -376,7 +376,8 @@ def form_signature(scene: Scene) -> tuple:
     material = scene.material
     biphasic = material.model == "biphasic"
     return (material.model, getattr(material, "solid", None), scene.mesh.element, scene.mesh.quadrature_degree,
-            scene.output.fields, scene.solver.darcy.lumen_pressure if biphasic else None)
+            scene.output.fields, scene.solver.darcy.lumen_pressure if biphasic else None,
+            material.volumetric, scene.pipette.outer_corner_radius_um is not None, material.cortical_tension_N_per_m > 0)
 
 
 def warm_jit(scenes: list[Scene]) -> None:

@@ -1,4 +1,5 @@
-"""A thick spherical shell A <= rho <= B, quarter annulus in the r-z plane (spec §6 check)."""
+"""A thick spherical shell A <= rho <= B, quarter annulus in the r-z plane (spec §6 check), and
+the solid sphere rho <= B, a quarter disc (the cortical-tension check)."""
 
 from __future__ import annotations
 
@@ -61,3 +62,30 @@ def thick_shell(
             set_element_options(element, size_from_points=True)
         data = generate_and_convert(model, comm)
     return ShellMesh(data.mesh, data.facet_tags, a, b)
+
+
+def solid_sphere(
+    radius: float,
+    *,
+    size: float,
+    element: Element = "quadrilateral",
+    comm: MPI.Comm = MPI.COMM_WORLD,
+) -> ShellMesh:
+    """Quadratic mesh of the quarter disc r, z >= 0 of the given radius (no INNER facets)."""
+    b = radius
+    with gmsh_model("sphere", comm) as model:
+        if model is not None:
+            geo = model.geo
+            o = geo.addPoint(0, 0, 0, size)
+            pts = [geo.addPoint(x, z, 0, size) for x, z in ((b, 0), (0, b))]
+            equator = geo.addLine(o, pts[0])
+            outer = geo.addCircleArc(pts[0], o, pts[1])
+            axis = geo.addLine(pts[1], o)
+            surface = geo.addPlaneSurface([geo.addCurveLoop([equator, outer, axis])])
+            geo.synchronize()
+            model.addPhysicalGroup(2, [surface], SHELL_CELLS)
+            for curve, tag in ((outer, ShellTags.OUTER), (axis, ShellTags.AXIS), (equator, ShellTags.EQUATOR)):
+                model.addPhysicalGroup(1, [curve], tag)
+            set_element_options(element, size_from_points=True)
+        data = generate_and_convert(model, comm)
+    return ShellMesh(data.mesh, data.facet_tags, 0.0, b)

@@ -34,6 +34,9 @@ def test_example_parses_with_defaults():
         ({"pipette__outer_corner_radius_um": "round"}, "pipette.outer_corner_radius_um = 'round': must be a number"),
         ({"material__volumetric": "cubic"}, "material.volumetric = 'cubic': must be one of 'quadratic' or 'log'"),
         ({"material__volumetric": None}, "material.volumetric = None: must be one of 'quadratic' or 'log'"),
+        ({"material__cortical_tension_N_per_m": -1e-4}, "material.cortical_tension_N_per_m = -0.0001: must be >= 0"),
+        ({"material__cortical_tension_N_per_m": "1e-4 N/m"},
+         "material.cortical_tension_N_per_m = '1e-4 N/m': must be a number"),
         ({"material__model": "biphasic", "material__permeability_m4_per_Ns": 1e-15, "material__beta": 1.0,
           "loading__pressures_Pa": None, "loading__protocol": [{"hold_s": 1.0}]},
          "material.beta belongs to solid: viscoelastic"),
@@ -51,9 +54,10 @@ def test_bad_scene_is_one_clear_line(change, expected):
 
 
 def test_model_options_are_off_by_default():
-    """The sharp outer corner of spec §2 and (S4)'s volumetric energy, unless a scene asks."""
+    """The sharp outer corner of spec §2, (S4)'s volumetric energy and no cortical tension, unless a scene asks."""
     scene = parse_scene(scene_dict())
     assert scene.pipette.outer_corner_radius_um is None and scene.material.volumetric == "quadratic"
+    assert scene.material.cortical_tension_N_per_m == 0.0
     rounded = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.875, material__volumetric="log"))
     assert rounded.pipette.outer_corner_radius_um == 0.875 and rounded.material.volumetric == "log"
 

@@ -1,0 +1,128 @@
+"""Cortical tension (forms/surface_tension.py, `material.cortical_tension_N_per_m`).
+
+Closed form: a free sphere of radius Rc under a surface tension gamma alone shrinks
+homogeneously, x = l X. (S4) at F = l I is sigma = kappa (l^3 - 1) I (the isochoric part
+vanishes), and the surface balance sigma_rr = -2 gamma / (l Rc) gives l; the log volumetric
+energy has U'(J) = kappa/2 (J - 1/J) in place of kappa (J - 1). The FE solution of the same forms
+on a quarter disc (symmetry on the axis and the equator) is homogeneous up to the discretisation
+of the circle, so the error must fall with refinement.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import ufl
+from mpi4py import MPI
+from scipy.optimize import brentq
+
+import dolfinx_solver  # noqa: F401
+from dolfinx import fem
+from petsc4py import PETSc
+
+from aspiration.config import NewtonSettings, parse_scene
+from aspiration.geometry import build_geometry
+from aspiration.newton import NewtonSolver
+from aspiration.problem import build_problem, taylor_hood_space
+from aspiration.scales import Scales
+from conftest import scene_dict
+from forms.equilibrium import mixed_solid_work
+from forms.kinematics import deformation_gradient
+from forms.neo_hookean import NeoHookean, lame_from_young
+from forms.surface_tension import surface_energy
+from meshes import ShellTags, solid_sphere
+
+RC, NU, TENSION = 1.0, 0.4, 0.5  # sphere radius (the length unit), Poisson's ratio, gamma / (G Rc)
+SIZES = [0.5, 0.25, 0.125]
+SETTINGS = NewtonSettings(rtol=1e-12, atol=1e-12, max_iterations=20)
+# U'(J) of forms.neo_hookean's volumetric energies, kappa = 1 / b
+DERIVATIVES = {"quadratic": lambda J, b: (J - 1) / b, "log": lambda J, b: (J - 1 / J) / (2 * b)}
+
+
+def material_of(volumetric: str) -> NeoHookean:
+    E = 1.0
+    G, b = lame_from_young(E, NU)
+    return NeoHookean(G / G, b * G, volumetric)  # stresses in units of G
+
+
+def closed_form_stretch(volumetric: str) -> float:
+    """l with U'(l^3) = -2 gamma / (l Rc)."""
+    b = material_of(volumetric).inverse_bulk_modulus
+    return brentq(lambda s: DERIVATIVES[volumetric](s**3, b) + 2 * TENSION / (s * RC), 0.3, 1.0, xtol=1e-15)
+
+
+def stretch_error(volumetric: str, size: float, element: str) -> float:
+    """max |u - (l - 1) X| over the displacement dofs, relative to the shrink (1 - l) Rc."""
+    sphere = solid_sphere(RC, size=size, element=element, comm=MPI.COMM_SELF)
+    mesh, tags = sphere.mesh, sphere.facet_tags
+    W = taylor_hood_space(mesh)
+    w = fem.Function(W)
+    u, p = ufl.split(w)
+    v, q = ufl.TestFunctions(W)
+    X = ufl.SpatialCoordinate(mesh)
+    N = ufl.FacetNormal(mesh)
+    dx = ufl.Measure("dx", mesh, metadata={"quadrature_degree": 4})
+    ds = ufl.Measure("ds", mesh, subdomain_data=tags, metadata={"quadrature_degree": 6})
+    gamma = fem.Constant(mesh, PETSc.ScalarType(TENSION))
+    residual = (mixed_solid_work(material_of(volumetric), deformation_gradient(u, X), p, v, q, X) * dx
+                + ufl.derivative(surface_energy(gamma, u, X, N) * ds(int(ShellTags.OUTER)), w, ufl.TestFunction(W)))
+    bcs = []
+    for tag, component in ((ShellTags.AXIS, 0), (ShellTags.EQUATOR, 1)):
+        sub = W.sub(0).sub(component)
+        dofs = fem.locate_dofs_topological(sub, 1, tags.find(int(tag)))
+        bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, sub))
+    report = NewtonSolver(residual, w, bcs, prefix=f"tension_{volumetric}_{element}_{size}_",
+                          settings=SETTINGS).solve()
+    assert report.converged, report
+    l_exact = closed_form_stretch(volumetric)
+    V, dofs = W.sub(0).collapse()
+    X_nodes = V.tabulate_dof_coordinates()[:, :2]
+    u_nodes = w.x.array[dofs].reshape(-1, 2)
+    return float(np.max(np.linalg.norm(u_nodes - (l_exact - 1) * X_nodes, axis=1))) / ((1 - l_exact) * RC)
+
+
+@pytest.mark.parametrize("volumetric", ["quadratic", "log"])
+@pytest.mark.parametrize("element", ["triangle", "quadrilateral"])
+def test_free_sphere_shrinks_to_the_closed_form(volumetric, element):
+    l_exact = closed_form_stretch(volumetric)
+    assert 0.8 < l_exact < 0.95  # a large deformation, not the linear regime
+    errors = [stretch_error(volumetric, h, element) for h in SIZES]
+    print(f"\n{volumetric} {element}: l = {l_exact:.6f}, relative errors {errors}")
+    assert errors[-1] < 1e-3
+    assert all(fine < coarse / 2 for coarse, fine in zip(errors, errors[1:]))  # converges with refinement
+
+
+def test_scene_tension_is_gamma_over_G_Rp():
+    scene = parse_scene(scene_dict(material__cortical_tension_N_per_m=1e-4))
+    G = 480.0 / 2.8
+    assert Scales.of(scene).tension(1e-4) == pytest.approx(1e-4 / (G * 2.5e-6), rel=1e-14)  # 0.233
+
+
+def _surface_integrals(scene_changes: dict) -> tuple[str, int]:
+    """The residual's signature and how many surface integrals it has."""
+    scene = parse_scene(scene_dict(mesh__mouth_size_over_Rp=0.3, mesh__bulk_size_over_Rp=1.0, **scene_changes))
+    problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
+    return problem.residual.signature(), len(problem.residual.integrals_by_type("exterior_facet"))
+
+
+def test_off_by_default_adds_nothing_to_the_forms():
+    """The default (gamma = 0) builds the spec's residual: the same signature as an explicit 0,
+    whose surface integrals are suction and contact on the contact surface only; the tension
+    adds its own (one per surface tag: contact and free surface) only when it is on."""
+    default, explicit_zero, on = (_surface_integrals(c) for c in (
+        {}, {"material__cortical_tension_N_per_m": 0.0}, {"material__cortical_tension_N_per_m": 1e-4}))
+    assert default == explicit_zero
+    assert default[1] == 2  # the spec's model: contact and suction (cf. aspiration.problem)
+    assert on[0] != default[0] and on[1] == default[1] + 2
+
+
+@pytest.mark.parametrize("model", [
+    {"model": "viscoelastic", "beta": 1.0, "relaxation_time_s": 10.0},
+    {"model": "biphasic", "permeability_m4_per_Ns": 1e-15},
+])
+def test_tension_enters_every_material_model(model):
+    protocol = {"loading__pressures_Pa": None, "loading__protocol": [{"ramp_to_Pa": 100.0, "over_s": 1.0}]}
+    material = {"youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, **model}
+    off = _surface_integrals({**protocol, "material": material})
+    on = _surface_integrals({**protocol, "material": {**material, "cortical_tension_N_per_m": 1e-4}})
+    assert on[1] == off[1] + 2
