@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import basix.ufl
+import numpy as np
 import ufl
 
 import dolfinx_solver  # noqa: F401
@@ -27,11 +28,11 @@ from forms.equilibrium import mixed_solid_work, stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
 from forms.maxwell import MaxwellMode
 from forms.biphasic import Darcy, cell_size, free_surface_weight, total_first_piola
-from forms.neo_hookean import NeoHookean
+from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean
 from forms.pressure_load import Seal, angle_of_point, suction_work
 from forms.spring import axial_spring_energy
-from forms.surface_tension import surface_energy
-from meshes import Tags
+from forms.surface_tension import free_sphere_stretch, surface_energy
+from meshes import Tags, place_cell
 
 
 @dataclass
@@ -170,11 +171,16 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
             solid += stress_power(maxwell_piola, v, X) * dx
     residual = solid + contact_work + suction
     tension = scales.tension(scene.material.cortical_tension_N_per_m)
+    anchor = None
     if tension > 0:  # off (the spec's model): nothing reaches the forms
         # on the whole cell surface, touching the glass or not; a total traction for the biphasic cell
         residual += ufl.derivative(surface_energy(constant(tension), u, X, N) * geometry.ds_outer, w,
                                    ufl.TestFunction(W))
-    spring = ufl.derivative(axial_spring_energy(knobs.spring, u) * R * geometry.ds_outer, w, ufl.TestFunction(W))
+        start = shrunk_start(w, geometry, material, inverse_bulk, tension, fluid=darcy is not None)
+        knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, start.touch_point)
+        anchor = (constant(start.stretch) - 1) * X[1] + constant(start.shift)  # the spring holds the start
+    spring = ufl.derivative(axial_spring_energy(knobs.spring, u, anchor) * R * geometry.ds_outer, w,
+                            ufl.TestFunction(W))
 
     axis = geometry.facet_tags.find(int(Tags.AXIS))
     radial = W.sub(0).sub(0)
@@ -182,6 +188,34 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     bcs = [fem.dirichletbc(PETSc.ScalarType(0.0), axis_dofs, radial)]
     return AspirationProblem(geometry, W, w, knobs, material, contact, multiplier, seal, residual, residual + spring,
                              bcs, history, darcy, outflow)
+
+
+@dataclass(frozen=True)
+class ShrunkStart:
+    """u = (l - 1) X + (0, shift): the sphere shrunk by l about its centre, touching the fillet."""
+
+    stretch: float
+    shift: float
+    touch_point: tuple[float, float]
+
+
+def shrunk_start(w: fem.Function, geometry: Geometry, material: NeoHookean, inverse_bulk: float, tension: float,
+                 *, fluid: bool) -> ShrunkStart:
+    """Start seating from the sphere shrunk homogeneously by the tension (a free sphere's exact
+    state) and moved back onto the fillet. From the undeformed sphere the seating spring holds
+    the shrunk cell off the lip and lets it fall onto it in one jump when it is relaxed (Newton
+    fails there). p is the Laplace pressure; a biphasic cell's fluid is drained at the tare."""
+    placement = geometry.placement
+    stretch = free_sphere_stretch(VOLUMETRIC_ENERGIES[material.volumetric], inverse_bulk, tension,
+                                  placement.cell_radius)
+    shrunk = place_cell(stretch * placement.cell_radius, geometry.corner_radius)
+    shift = shrunk.centre_z - stretch * placement.centre_z  # x = l (X - c) + c'
+    w.sub(0).interpolate(lambda x: np.vstack([(stretch - 1) * x[0], (stretch - 1) * x[1] + shift]))
+    if not fluid:
+        laplace = 2 * tension / shrunk.cell_radius
+        w.sub(1).interpolate(lambda x: np.full(x.shape[1], laplace))
+    w.x.scatter_forward()
+    return ShrunkStart(stretch, shift, shrunk.touch_point)
 
 
 def maxwell_pullback(history: History, F):

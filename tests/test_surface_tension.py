@@ -28,8 +28,8 @@ from aspiration.scales import Scales
 from conftest import scene_dict
 from forms.equilibrium import mixed_solid_work
 from forms.kinematics import deformation_gradient
-from forms.neo_hookean import NeoHookean, lame_from_young
-from forms.surface_tension import surface_energy
+from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
+from forms.surface_tension import free_sphere_stretch, surface_energy
 from meshes import ShellTags, solid_sphere
 
 RC, NU, TENSION = 1.0, 0.4, 0.5  # sphere radius (the length unit), Poisson's ratio, gamma / (G Rc)
@@ -92,17 +92,30 @@ def test_free_sphere_shrinks_to_the_closed_form(volumetric, element):
     assert all(fine < coarse / 2 for coarse, fine in zip(errors, errors[1:]))  # converges with refinement
 
 
+@pytest.mark.parametrize("volumetric", ["quadratic", "log"])
+def test_seating_start_is_the_closed_form(volumetric):
+    """aspiration.problem seats a tense cell from the free sphere's state (forms.surface_tension)."""
+    b = material_of(volumetric).inverse_bulk_modulus
+    assert free_sphere_stretch(VOLUMETRIC_ENERGIES[volumetric], b, TENSION, RC) == pytest.approx(
+        closed_form_stretch(volumetric), abs=1e-12)
+    assert free_sphere_stretch(VOLUMETRIC_ENERGIES[volumetric], 0.0, TENSION, RC) == 1.0  # incompressible
+    if volumetric == "quadratic":  # (S4)'s pressure is bounded by kappa: a strong tension crushes the sphere
+        with pytest.raises(ValueError, match="crushes the sphere"):
+            free_sphere_stretch(VOLUMETRIC_ENERGIES[volumetric], b, 0.25 / b * RC, RC)
+
+
 def test_scene_tension_is_gamma_over_G_Rp():
     scene = parse_scene(scene_dict(material__cortical_tension_N_per_m=1e-4))
     G = 480.0 / 2.8
     assert Scales.of(scene).tension(1e-4) == pytest.approx(1e-4 / (G * 2.5e-6), rel=1e-14)  # 0.233
 
 
-def _surface_integrals(scene_changes: dict) -> tuple[str, int]:
-    """The residual's signature and how many surface integrals it has."""
+def _surface_integrals(scene_changes: dict) -> tuple[str, str, int]:
+    """The signatures of the loading and seating residuals, and how many surface integrals the first has."""
     scene = parse_scene(scene_dict(mesh__mouth_size_over_Rp=0.3, mesh__bulk_size_over_Rp=1.0, **scene_changes))
     problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
-    return problem.residual.signature(), len(problem.residual.integrals_by_type("exterior_facet"))
+    return (problem.residual.signature(), problem.seating_residual.signature(),
+            len(problem.residual.integrals_by_type("exterior_facet")))
 
 
 def test_off_by_default_adds_nothing_to_the_forms():
@@ -112,8 +125,8 @@ def test_off_by_default_adds_nothing_to_the_forms():
     default, explicit_zero, on = (_surface_integrals(c) for c in (
         {}, {"material__cortical_tension_N_per_m": 0.0}, {"material__cortical_tension_N_per_m": 1e-4}))
     assert default == explicit_zero
-    assert default[1] == 2  # the spec's model: contact and suction (cf. aspiration.problem)
-    assert on[0] != default[0] and on[1] == default[1] + 2
+    assert default[2] == 2  # the spec's model: contact and suction (cf. aspiration.problem)
+    assert on[0] != default[0] and on[2] == default[2] + 2
 
 
 @pytest.mark.parametrize("model", [
@@ -125,4 +138,26 @@ def test_tension_enters_every_material_model(model):
     material = {"youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, **model}
     off = _surface_integrals({**protocol, "material": material})
     on = _surface_integrals({**protocol, "material": {**material, "cortical_tension_N_per_m": 1e-4}})
-    assert on[1] == off[1] + 2
+    assert on[2] == off[2] + 2
+
+
+def _aspirate(tmp_path, tension: float):
+    from aspiration.run import run_scene
+
+    scene = parse_scene(scene_dict(material__cortical_tension_N_per_m=tension, loading__pressures_Pa=[100.0],
+                                   output__fields=False))
+    result = run_scene(scene, tmp_path / f"gamma_{tension:g}")
+    assert result.status == "completed", result.message
+    return scene, result.states
+
+
+def test_tense_cell_seats_shrunk_and_is_stiffer(tmp_path):
+    """Seating starts from the free sphere's shrink (aspiration.problem.shrunk_start): the tare
+    state keeps that volume (the tare suction and the contact barely change it), and the tension
+    resists the aspiration: L at the same pressure is smaller."""
+    scene, tense = _aspirate(tmp_path, 1e-4)
+    _, plain = _aspirate(tmp_path, 0.0)
+    b = 3 * (1 - 2 * scene.material.poissons_ratio) / 2.8  # G / kappa
+    l = free_sphere_stretch(VOLUMETRIC_ENERGIES["quadratic"], b, Scales.of(scene).tension(1e-4), 13.7 / 5.0)
+    assert 1 + tense[0].volume_change == pytest.approx(l**3, rel=2e-3)
+    assert tense[-1].length < 0.9 * plain[-1].length
