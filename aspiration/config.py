@@ -90,6 +90,11 @@ class NeoHookeanMaterial(Strict):
     def shear_modulus_Pa(self) -> float:
         return self.youngs_modulus_Pa / (2 * (1 + self.poissons_ratio))
 
+    @property
+    def inverse_bulk_over_shear(self) -> float:
+        """G / kappa from (S3): 3 (1 - 2 nu) / (2 (1 + nu)), 0 when incompressible."""
+        return 3 * (1 - 2 * self.poissons_ratio) / (2 * (1 + self.poissons_ratio))
+
 
 class ViscoelasticMaterial(NeoHookeanMaterial):
     """(S6)-(S7): the neo-Hookean solid plus one upper-convected Maxwell mode, Gv = beta G."""
@@ -392,6 +397,27 @@ class Scene(Strict):
         return self
 
     @model_validator(mode="after")
+    def _tension_leaves_a_cell(self) -> Scene:
+        """The tension shrinks the stress-free sphere (docs/robustness.md); it must leave a cell
+        that exists and is larger than the pipette, or seating has nothing to start from."""
+        gamma = self.material.cortical_tension_N_per_m
+        if gamma == 0:
+            return self
+        from aspiration.free_sphere import free_sphere_stretch_of
+
+        key, diameter = f"material.cortical_tension_N_per_m = {gamma:g}", self.cell.diameter_um
+        try:
+            stretch = free_sphere_stretch_of(self)
+        except ValueError:
+            raise ValueError(f"{key} crushes the {diameter:g} um cell under its own Laplace pressure (no "
+                             "equilibrium): use a smaller tension") from None
+        if stretch * diameter <= self.pipette.inner_diameter_um:
+            raise ValueError(f"{key} shrinks the cell to {stretch * diameter:.3g} um, no larger than "
+                             f"pipette.inner_diameter_um = {self.pipette.inner_diameter_um:g}: use a smaller "
+                             "tension or a larger cell")
+        return self
+
+    @model_validator(mode="after")
     def _loading_fits_model(self) -> Scene:
         timed = self.material.model in TIME_DEPENDENT_MODELS
         if timed and self.loading.protocol is None:
@@ -418,6 +444,10 @@ class Scene(Strict):
         if allowed is None:
             raise ValueError(f"fit: material.model = '{model}' cannot be fitted yet; fit supports "
                              f"{' and '.join(FIT_MODEL_PARAMETERS)}")
+        if model == "neo-hookean" and self.material.cortical_tension_N_per_m > 0:
+            raise ValueError(f"material.cortical_tension_N_per_m = {self.material.cortical_tension_N_per_m:g}: the "
+                             "elastic fit reads one continuation as L(dp/E) for every E, which a tension (a scale "
+                             "gamma / (E Rp) of its own) breaks; set it to 0 to fit")
         for name in self.fit.parameters.fitted:
             if name not in allowed:
                 raise ValueError(f"fit.parameters.{name}: material.model = '{model}' has no {name}; "

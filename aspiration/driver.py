@@ -319,23 +319,25 @@ class AspirationRun:
             self._follow_protocol()
 
     def _raise_penalty(self, working: float) -> list[NewtonReport]:
-        """Continue the contact penalty from the soft seating value to the working one in
-        geometric steps (sqrt 10), each solve starting from the last; a failed step is retried
-        with the square root of its ratio (a small cell on the lip needs 1.33)."""
+        """Without the spring, first at the soft seating penalty, then up (or down) to the working
+        one in geometric steps of sqrt 10, each solve starting from the last; a failed step is
+        retried with the square root of its ratio (a small cell on the lip needs 1.33)."""
         knobs, sc = self.problem.knobs, self.scales
-        current, ratio = float(knobs.penalty.value), math.sqrt(10.0)
+        current = target = float(knobs.penalty.value)
+        ratio = math.sqrt(10.0)
         reports: list[NewtonReport] = []
-        while current < working * (1 - 1e-12):
-            target = min(current * ratio, working)
+        while True:
             knobs.penalty.value = target
             ok, rs = self.eq.solve(self.eq.loading, seating=True)
             reports += rs
+            if ok and target == working:
+                return reports
             if ok:
                 current = target
-            elif (ratio := math.sqrt(ratio)) < MIN_PENALTY_RATIO:
+            elif target == current or (ratio := math.sqrt(ratio)) < MIN_PENALTY_RATIO:
                 raise RunFailed(f"seating failed without the spring at penalty {sc.to_over_E(target):.3g} E/Rp "
                                 f"(from {sc.to_over_E(current):.3g} E/Rp; {rs[-1].reason})")
-        return reports
+            target = min(current * ratio, working) if current < working else working
 
     # -- equilibria -------------------------------------------------------------------------
     def _continue_to(self, target: float, controller: StepController) -> None:

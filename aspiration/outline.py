@@ -3,7 +3,8 @@
 The wall is the profile of forms/contact.py's PipetteProfile scaled by Rp: in the r-z plane it
 occupies Rp <= r <= Ro = Rp + wall, z >= 0, with the inner mouth edge rounded by a fillet of
 radius rf centred at (Rp + rf, rf), and the outer edge by an outer fillet of radius ro centred at
-(Ro - ro, ro) when pipette.outer_corner_radius_um is set (else sharp). The cell is in z < 0 (its tip is aspirated into z > 0).
+(Ro - ro, ro) when pipette.outer_corner_radius_um is set (else sharp). The cell is in z < 0
+(its tip is aspirated into z > 0).
 The outline is cut off at a height of HEIGHT_OVER_RP Rp above the mouth.
 
 pipette.csv: columns r_um,z_um, a closed polygon (the first point repeated at the end).
@@ -42,7 +43,8 @@ def wall_outline(rp: float, wall: float, rf: float, outer_rf: float | None, heig
     if outer_rf is None:
         points.append((ro, 0.0))
     else:  # from (Ro - ro, 0) (3 pi/2, tangent to the end face) to (Ro, ro) (2 pi, tangent to the outside)
-        points += _arc((ro - outer_rf, outer_rf), outer_rf, 1.5 * math.pi, (ro - outer_rf, 0.0), (ro, outer_rf))
+        arc = _arc((ro - outer_rf, outer_rf), outer_rf, 1.5 * math.pi, (ro - outer_rf, 0.0), (ro, outer_rf))
+        points += arc[1:] if arc[0] == points[-1] else arc  # rf + ro = wall: the fillets meet, no flat face
     return [*points, (ro, height)]
 
 

@@ -2,8 +2,9 @@
 
 Only what the scene needs is built. An elastic scene has the mixed u-p neo-Hookean solid,
 suction on the lumen side of the seal and penalty contact, and the cortical tension if it is on;
-the seating residual adds the axial spring. Every parameter that changes during a run (suction, penalty, spring, seal angle) is a
-Constant, so each residual compiles once per element family and is reused.
+the seating residual adds the axial spring. Every parameter that changes during a run (suction,
+penalty, spring, seal angle) is a Constant, so each residual compiles once per element family and
+is reused.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from aspiration.config import TIME_DEPENDENT_MODELS, Scene
+from aspiration.free_sphere import free_sphere_stretch_of
 from aspiration.history import History, MaxwellHistory, RateMonitor
 from aspiration.geometry import Geometry
 from aspiration.scales import Scales
@@ -28,10 +30,10 @@ from forms.equilibrium import mixed_solid_work, stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
 from forms.maxwell import MaxwellMode
 from forms.biphasic import Darcy, cell_size, free_surface_weight, total_first_piola
-from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean
+from forms.neo_hookean import NeoHookean
 from forms.pressure_load import Seal, angle_of_point, suction_work
 from forms.spring import axial_spring_energy
-from forms.surface_tension import free_sphere_stretch, surface_energy
+from forms.surface_tension import surface_energy
 from meshes import Tags, place_cell
 
 
@@ -125,8 +127,7 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     x = current_position(u, X)
     N = ufl.FacetNormal(mesh)
 
-    nu = scene.material.poissons_ratio
-    inverse_bulk = 3 * (1 - 2 * nu) / scales.youngs_over_shear  # G / kappa from (S3)
+    inverse_bulk = scene.material.inverse_bulk_over_shear
     material = NeoHookean(constant(1.0), constant(inverse_bulk), scene.material.volumetric)
     contact_cfg = scene.solver.contact
     knobs = Knobs(
@@ -176,7 +177,7 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
         # on the whole cell surface, touching the glass or not; a total traction for the biphasic cell
         residual += ufl.derivative(surface_energy(constant(tension), u, X, N) * geometry.ds_outer, w,
                                    ufl.TestFunction(W))
-        start = shrunk_start(w, geometry, material, inverse_bulk, tension, fluid=darcy is not None)
+        start = shrunk_start(w, geometry, free_sphere_stretch_of(scene), tension, fluid=darcy is not None)
         knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, start.touch_point)
         anchor = (constant(start.stretch) - 1) * X[1] + constant(start.shift)  # the spring holds the start
     spring = ufl.derivative(axial_spring_energy(knobs.spring, u, anchor) * R * geometry.ds_outer, w,
@@ -199,15 +200,12 @@ class ShrunkStart:
     touch_point: tuple[float, float]
 
 
-def shrunk_start(w: fem.Function, geometry: Geometry, material: NeoHookean, inverse_bulk: float, tension: float,
-                 *, fluid: bool) -> ShrunkStart:
+def shrunk_start(w: fem.Function, geometry: Geometry, stretch: float, tension: float, *, fluid: bool) -> ShrunkStart:
     """Start seating from the sphere shrunk homogeneously by the tension (a free sphere's exact
     state) and moved back onto the fillet. From the undeformed sphere the seating spring holds
     the shrunk cell off the lip and lets it fall onto it in one jump when it is relaxed (Newton
     fails there). p is the Laplace pressure; a biphasic cell's fluid is drained at the tare."""
     placement = geometry.placement
-    stretch = free_sphere_stretch(VOLUMETRIC_ENERGIES[material.volumetric], inverse_bulk, tension,
-                                  placement.cell_radius)
     shrunk = place_cell(stretch * placement.cell_radius, geometry.corner_radius)
     shift = shrunk.centre_z - stretch * placement.centre_z  # x = l (X - c) + c'
     w.sub(0).interpolate(lambda x: np.vstack([(stretch - 1) * x[0], (stretch - 1) * x[1] + shift]))

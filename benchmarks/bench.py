@@ -188,25 +188,13 @@ def elastic_budget(process: list[dict], study: list[dict], default: tuple[str, f
              f"(dolfinx, petsc4py, pydantic), {run['mesh_s'] + run['jit_s']:.2f} s of mesh and cached forms, "
              f"{run['solve_s']:.2f} s of solve and {run['io_s']:.2f} s of output. The solve is {its} Newton "
              f"iterations ({run['seating_newton']} of them seating) over {run['states']} states, "
-             f"{1e3 * run['solve_s'] / its:.1f} ms each, with {run['failed_steps']} steps cut back."]
+             f"{1e3 * run['solve_s'] / its:.1f} ms each, with {run['failed_steps']} failed Newton solves (each cut a step back)."]
     if level is not None:
         total = level.get("solve_s") or 1.0
         lines[-1] += (f" On this mesh ({level['dofs']} dofs) an iteration is "
                       f"{100 * level['jacobian_s'] / total:.0f}% Jacobian assembly and "
                       f"{100 * level['factor_s'] / total:.0f}% LU factorisation (MUMPS, numeric only).")
-    lines += ["", "What bounds it: the number of iterations, not their cost. The contact front moves along the "
-              "fillet as the cell enters; steps larger than about 0.02 dp/E move it by more than an element "
-              "and Newton fails (the step is cut back), and every state starts with the multiplier update of the "
-              "augmented Lagrangian, worth 2-3 iterations even for a tiny step. Per iteration, the Jacobian of "
-              "the axisymmetric mixed neo-Hookean form with contact and the sparse LU are each a few ms at "
-              "these sizes. Tried and not taken (session 3): PETSc's own LU (nd, qmd, rcm orderings) and "
-              "SuperLU_dist are slower than MUMPS; MUMPS's orderings (AMD, AMF, PORD, SCOTCH, METIS) differ by "
-              "less than the run-to-run noise; a looser Newton tolerance (rtol 1e-6) saves about 20% of the "
-              "iterations but moves L by 4e-4 through the contact path; other step-controller targets (3-6 "
-              "iterations, growth 1.25-2) and Newton step limiters change the count by under 10%; backtracking "
-              "line searches, a lagged Jacobian and GMRES with a lagged LU stall at about 375 Pa.", "",
-              "So the contact bounds it: getting under 3 s would need fewer states (a contact "
-              "treatment whose active set can move several elements per step) rather than faster iterations."]
+    lines += ["", "What bounds it, and what was tried to lower it: docs/design.md, \"Cost of a run\"."]
     return lines
 
 

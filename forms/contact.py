@@ -7,7 +7,8 @@ a fillet of radius rf centred at (1 + rf, rf). Its signed distance g(x) (positiv
 An optional outer fillet of radius ro (not in the spec: its wall has a sharp outer corner)
 rounds the outer edge the same way, centred at (Ro - ro, ro):
     outer fillet zone (r > Ro - ro and z < ro):  |x - c_o| - ro
-(the zones are disjoint when rf + ro <= Ro - 1, which the config requires). The result is exact
+(the zones are disjoint when rf + ro <= Ro - 1, which the config requires; with ro > (Ro - 1) / 2
+the inner distance jumps inside the glass, at r = Ro - ro, which only a deep iterate sees). The result is exact
 outside the wall (where the force vanishes anyway), continuous with a continuous normal across
 the zone boundaries, and the exact depth for shallow penetration.
 

@@ -13,5 +13,5 @@ import ufl
 def axial_spring_energy(stiffness, u, anchor=None) -> ufl.core.expr.Expr:
     """k/2 (u_z - anchor)^2 per reference area (multiply by R ds); the anchor is the axial
     displacement the spring holds the surface at (none: the reference position)."""
-    stretch = u[1] if anchor is None else u[1] - anchor
-    return stiffness / 2 * stretch**2
+    extension = u[1] if anchor is None else u[1] - anchor
+    return stiffness / 2 * extension**2

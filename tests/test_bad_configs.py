@@ -38,6 +38,8 @@ EXPECTED = {
     "invalid_yaml.yaml": "not valid YAML",
     "top_level_list.yaml": "the top level must be a mapping",
     "missing_material.yaml": "material: required key is missing",
+    "tension_crushes_cell.yaml": "material.cortical_tension_N_per_m = 0.003 crushes the 13.7 um cell",
+    "tension_shrinks_cell_below_pipette.yaml": "material.cortical_tension_N_per_m = 0.0005 shrinks the cell to 4.63 um",
 }
 
 

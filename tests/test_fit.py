@@ -136,6 +136,11 @@ def test_fit_rejects_parameters_the_model_lacks_and_long_protocols():
     data["loading"]["protocol"] += [{"ramp_to_Pa": 0.0, "over_s": 0.5}, {"hold_s": 10.0}]
     with pytest.raises(ConfigError, match="a creep fit needs one ramp then one hold"):
         parse_scene(data)
+    tense = elastic_dict(480.0, {"data": "d.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0,
+                                                                                      "bounds": [50.0, 5000.0]}}})
+    tense["material"]["cortical_tension_N_per_m"] = 1e-4
+    with pytest.raises(ConfigError, match="cortical_tension_N_per_m = 0.0001: the elastic fit reads one continuation"):
+        parse_scene(tense)
 
 
 def test_example_data_is_the_average_cell_of_S1():

@@ -29,7 +29,8 @@ from conftest import scene_dict
 from forms.equilibrium import mixed_solid_work
 from forms.kinematics import deformation_gradient
 from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
-from forms.surface_tension import free_sphere_stretch, surface_energy
+from aspiration.free_sphere import free_sphere_stretch
+from forms.surface_tension import surface_energy
 from meshes import ShellTags, solid_sphere
 
 RC, NU, TENSION = 1.0, 0.4, 0.5  # sphere radius (the length unit), Poisson's ratio, gamma / (G Rc)
