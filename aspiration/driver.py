@@ -157,6 +157,7 @@ class Equilibrium:
                 # a cell under suction cannot float free: Newton found the spurious rigid-motion
                 # branch (a fast release overshot it out of the mouth), so this step failed
                 reports[-1] = replace(report, converged=False, reason="lost contact with the pipette")
+                solver.reject()
                 break
             tried_seals.append(float(knobs.seal_angle.value))
             # while seating the seal only shapes the path: it need not settle on a narrow arc

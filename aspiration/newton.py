@@ -103,6 +103,10 @@ class NewtonSolver:
         self._record(report)
         return report
 
+    def reject(self) -> None:
+        """Count the last solve as failed: it converged to a state the caller cannot accept."""
+        self.stats.failures += 1
+
     def _record(self, report: NewtonReport) -> None:
         s = self.stats
         s.solves += 1
