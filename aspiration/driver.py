@@ -153,7 +153,8 @@ class Equilibrium:
             if not report.converged:
                 break
             self.contact.update()
-            if not seating and self.contact.arc() is None:
+            arc = self.contact.arc()
+            if not seating and arc is None:
                 # a cell under suction cannot float free: Newton found the spurious rigid-motion
                 # branch (a fast release overshot it out of the mouth), so this step failed
                 reports[-1] = replace(report, converged=False, reason="lost contact with the pipette")
@@ -162,7 +163,7 @@ class Equilibrium:
             tried_seals.append(float(knobs.seal_angle.value))
             # while seating the seal only shapes the path: it need not settle on a narrow arc
             settle = not seating or len(tried_seals) <= MAX_SEAL_RESOLVES
-            if self._seal_needs_resolve(seating, tried_seals) and settle:
+            if self._seal_needs_resolve(arc, tried_seals) and settle:
                 log.debug("re-solving with the seal at %.2f deg", math.degrees(float(knobs.seal_angle.value)))
                 continue
             if seating or self.penetration_ok():
@@ -185,11 +186,10 @@ class Equilibrium:
         knobs.seal_angle.value = saved_seal
         return False, reports
 
-    def _seal_needs_resolve(self, seating: bool, tried: list[float]) -> bool:
+    def _seal_needs_resolve(self, arc: tuple[float, float, float] | None, tried: list[float]) -> bool:
         """Move the seal toward the contact centroid, keeping its band inside the contact arc;
         re-solve if the band used for this solve was not inside the arc. A seal that comes back
         to one tried before (a 2-cycle: the arc moves with the seal) goes to the middle instead."""
-        arc = self.contact.arc()
         if arc is None:  # while seating only: solve() fails a loading step that loses contact
             return False
         first, centroid, last = arc
