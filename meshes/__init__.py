@@ -5,7 +5,7 @@ This package knows nothing of forms or configs: it turns numbers into tagged dol
 
 from meshes.cell import CellMesh, CellPlacement, Tags, cell_in_pipette, place_cell
 from meshes.column import ColumnMesh, ColumnTags, column
-from meshes.shell import ShellMesh, ShellTags, solid_sphere, thick_shell
+from meshes.shell import ShellMesh, ShellTags, thick_shell
 
 __all__ = [
     "CellMesh",
@@ -18,6 +18,5 @@ __all__ = [
     "cell_in_pipette",
     "column",
     "place_cell",
-    "solid_sphere",
     "thick_shell",
 ]

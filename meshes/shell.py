@@ -1,5 +1,5 @@
-"""A thick spherical shell A <= rho <= B, quarter annulus in the r-z plane (spec §6 check), and
-the solid sphere rho <= B, a quarter disc (the cortical-tension check)."""
+"""A thick spherical shell A <= rho <= B, quarter annulus in the r-z plane (spec §6 check); with
+A = 0 the solid sphere, a quarter disc (the cortical-tension check)."""
 
 from __future__ import annotations
 
@@ -42,50 +42,33 @@ def thick_shell(
     element: Element = "quadrilateral",
     comm: MPI.Comm = MPI.COMM_WORLD,
 ) -> ShellMesh:
-    """Quadratic mesh of the quarter annulus r, z >= 0 between the two radii."""
+    """Quadratic mesh of the quarter annulus r, z >= 0 between the two radii; inner radius 0
+    gives the quarter disc (the solid sphere), with no INNER facets."""
     a, b = inner_radius, outer_radius
     with gmsh_model("shell", comm) as model:
         if model is not None:
             geo = model.geo
-            o = geo.addPoint(0, 0, 0)
-            pts = [geo.addPoint(x, z, 0, size) for x, z in ((a, 0), (b, 0), (0, b), (0, a))]
-            equator = geo.addLine(pts[0], pts[1])
-            outer = geo.addCircleArc(pts[1], o, pts[2])
-            axis = geo.addLine(pts[2], pts[3])
-            inner = geo.addCircleArc(pts[3], o, pts[0])
-            surface = geo.addPlaneSurface([geo.addCurveLoop([equator, outer, axis, inner])])
+            o = geo.addPoint(0, 0, 0, size if a == 0 else 0.0)  # the disc's corner, else only the arcs' centre
+            if a > 0:
+                inner_end, outer_start, outer_end, inner_start = (
+                    geo.addPoint(x, z, 0, size) for x, z in ((a, 0), (b, 0), (0, b), (0, a)))
+            else:
+                outer_start, outer_end = (geo.addPoint(x, z, 0, size) for x, z in ((b, 0), (0, b)))
+                inner_start = inner_end = o
+            equator = geo.addLine(inner_end, outer_start)
+            outer = geo.addCircleArc(outer_start, o, outer_end)
+            axis = geo.addLine(outer_end, inner_start)
+            tagged = [(outer, ShellTags.OUTER), (axis, ShellTags.AXIS), (equator, ShellTags.EQUATOR)]
+            loop = [equator, outer, axis]
+            if a > 0:
+                inner = geo.addCircleArc(inner_start, o, inner_end)
+                loop.append(inner)
+                tagged.insert(0, (inner, ShellTags.INNER))
+            surface = geo.addPlaneSurface([geo.addCurveLoop(loop)])
             geo.synchronize()
             model.addPhysicalGroup(2, [surface], SHELL_CELLS)
-            for curve, tag in ((inner, ShellTags.INNER), (outer, ShellTags.OUTER),
-                               (axis, ShellTags.AXIS), (equator, ShellTags.EQUATOR)):
+            for curve, tag in tagged:
                 model.addPhysicalGroup(1, [curve], tag)
             set_element_options(element, size_from_points=True)
         data = generate_and_convert(model, comm)
     return ShellMesh(data.mesh, data.facet_tags, a, b)
-
-
-def solid_sphere(
-    radius: float,
-    *,
-    size: float,
-    element: Element = "quadrilateral",
-    comm: MPI.Comm = MPI.COMM_WORLD,
-) -> ShellMesh:
-    """Quadratic mesh of the quarter disc r, z >= 0 of the given radius (no INNER facets)."""
-    b = radius
-    with gmsh_model("sphere", comm) as model:
-        if model is not None:
-            geo = model.geo
-            o = geo.addPoint(0, 0, 0, size)
-            pts = [geo.addPoint(x, z, 0, size) for x, z in ((b, 0), (0, b))]
-            equator = geo.addLine(o, pts[0])
-            outer = geo.addCircleArc(pts[0], o, pts[1])
-            axis = geo.addLine(pts[1], o)
-            surface = geo.addPlaneSurface([geo.addCurveLoop([equator, outer, axis])])
-            geo.synchronize()
-            model.addPhysicalGroup(2, [surface], SHELL_CELLS)
-            for curve, tag in ((outer, ShellTags.OUTER), (axis, ShellTags.AXIS), (equator, ShellTags.EQUATOR)):
-                model.addPhysicalGroup(1, [curve], tag)
-            set_element_options(element, size_from_points=True)
-        data = generate_and_convert(model, comm)
-    return ShellMesh(data.mesh, data.facet_tags, 0.0, b)

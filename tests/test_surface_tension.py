@@ -31,7 +31,7 @@ from forms.kinematics import deformation_gradient
 from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
 from aspiration.free_sphere import free_sphere_stretch
 from forms.surface_tension import surface_energy
-from meshes import ShellTags, solid_sphere
+from meshes import ShellTags, thick_shell
 
 RC, NU, TENSION = 1.0, 0.4, 0.5  # sphere radius (the length unit), Poisson's ratio, gamma / (G Rc)
 SIZES = [0.5, 0.25, 0.125]
@@ -54,7 +54,7 @@ def closed_form_stretch(volumetric: str) -> float:
 
 def stretch_error(volumetric: str, size: float, element: str) -> float:
     """max |u - (l - 1) X| over the displacement dofs, relative to the shrink (1 - l) Rc."""
-    sphere = solid_sphere(RC, size=size, element=element, comm=MPI.COMM_SELF)
+    sphere = thick_shell(0.0, RC, size=size, element=element, comm=MPI.COMM_SELF)
     mesh, tags = sphere.mesh, sphere.facet_tags
     W = taylor_hood_space(mesh)
     w = fem.Function(W)
