@@ -466,12 +466,19 @@ class Scene(Strict):
 
 def parse_scene(data: Any, source: str = "config") -> Scene:
     """Validate a mapping into a Scene or raise ConfigError with one line per problem."""
+    return validate_mapping(Scene, data, f"{source}: the top level must be a mapping of sections (cell, pipette, ...)",
+                            describe_error)
+
+
+def validate_mapping(model: type[BaseModel], data: Any, not_a_mapping: str, describe) -> Any:
+    """model.model_validate(data), or a ConfigError: `not_a_mapping` if data is not a mapping,
+    else one line per distinct problem, each from describe(error)."""
     if not isinstance(data, dict):
-        raise ConfigError(f"{source}: the top level must be a mapping of sections (cell, pipette, ...)")
+        raise ConfigError(not_a_mapping)
     try:
-        return Scene.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError("\n".join(describe_error(err) for err in exc.errors())) from None
+        raise ConfigError("\n".join(dict.fromkeys(describe(err) for err in exc.errors()))) from None
 
 
 def read_yaml(path: str | Path) -> Any:

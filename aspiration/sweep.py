@@ -30,14 +30,15 @@ from pathlib import Path
 from typing import Any, Literal
 
 from mpi4py import MPI
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, model_validator
 
 # PETSc initialises on import, collectively over COMM_WORLD: every rank imports the solver here,
 # never only the rank that warms the JIT cache (that hangs the others).
 import dolfinx_solver  # noqa: F401
 from petsc4py import PETSc
 
-from aspiration.config import ConfigError, Ramp, Scene, Strict, describe_error, format_key, parse_scene, read_yaml
+from aspiration.config import (ConfigError, Ramp, Scene, Strict, describe_error, format_key, parse_scene, read_yaml,
+                               validate_mapping)
 from aspiration.driver import Equilibrium, StopOnSignals
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
@@ -138,13 +139,9 @@ def _short(value: Any) -> str:
 # -- reading and validating ---------------------------------------------------------------------
 
 def parse_sweep(data: Any, source: str = "sweep") -> Sweep:
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: the top level must be a mapping (base, grid or scenes, output, ...)")
-    try:
-        return Sweep.model_validate(data)
-    except ValidationError as exc:
-        lines = dict.fromkeys(f"{source}: {_describe(err)}" for err in exc.errors())  # base: one line, not two
-        raise ConfigError("\n".join(lines)) from None
+    # distinct lines only: a bad base fails both arms of its union, one line says it
+    return validate_mapping(Sweep, data, f"{source}: the top level must be a mapping (base, grid or scenes, output, ...)",
+                            lambda err: f"{source}: {_describe(err)}")
 
 
 def _describe(err: dict) -> str:
