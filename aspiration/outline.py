@@ -18,7 +18,7 @@ import logging
 import math
 from pathlib import Path
 
-from aspiration.config import Scene
+from aspiration.config import Pipette, Scene
 
 log = logging.getLogger("aspiration")
 
@@ -26,11 +26,11 @@ HEIGHT_OVER_RP = 4.0
 FILLET_SEGMENTS = 32
 
 
-def pipette_outline(scene: Scene) -> list[tuple[float, float]]:
-    """The wall outline (r_um, z_um) of the scene, cut off HEIGHT_OVER_RP Rp above the mouth."""
-    p = scene.pipette
+def pipette_outline(pipette: Pipette, height_over_Rp: float = HEIGHT_OVER_RP) -> list[tuple[float, float]]:
+    """The wall outline (r_um, z_um) of the pipette, cut off height_over_Rp Rp above the mouth."""
+    p = pipette
     return wall_outline(p.inner_radius_um, p.wall_um, p.corner_um, p.outer_corner_radius_um,
-                        HEIGHT_OVER_RP * p.inner_radius_um)
+                        height_over_Rp * p.inner_radius_um)
 
 
 def wall_outline(rp: float, wall: float, rf: float, outer_rf: float | None, height: float) -> list[tuple[float, float]]:
@@ -60,7 +60,7 @@ def write_pipette_outline(out_dir: Path, scene: Scene, comm) -> None:
     if comm.rank != 0:
         return
     out_dir = Path(out_dir)
-    points = pipette_outline(scene)
+    points = pipette_outline(scene.pipette)
     closed = [*points, points[0]]
     lines = ["r_um,z_um", *(f"{r!r},{z!r}" for r, z in closed)]
     (out_dir / "pipette.csv").write_text("\n".join(lines) + "\n")

@@ -17,7 +17,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from aspiration.outline import wall_outline  # noqa: E402
+from aspiration.config import Pipette  # noqa: E402
+from aspiration.outline import pipette_outline  # noqa: E402
 from aspiration.half_space import AVERAGE_CELL, sato_length_over_Rp, theret_length_over_Rp  # noqa: E402
 
 log = logging.getLogger("aspiration")
@@ -418,12 +419,7 @@ def _state_title(t: float, columns: dict[str, np.ndarray], summary: dict) -> str
 def _pipette_wall_um(summary: dict) -> np.ndarray:
     """The wall section at r > 0 as a closed polygon (r, z) in um (aspiration.outline's shape),
     cut at a height far above any plot."""
-    pipette = summary.get("inputs", {}).get("pipette", {})
-    rp = float(summary["scales"]["Rp_um"])
-    wall = pipette.get("wall_thickness_um") or 0.5 * rp  # the defaults of config.Pipette
-    rf = pipette.get("corner_radius_um")
-    rf = 0.15 * rp if rf is None else rf
-    return np.array(wall_outline(rp, wall, rf, pipette.get("outer_corner_radius_um"), 100.0 * rp))
+    return np.array(pipette_outline(Pipette.model_validate(summary["inputs"]["pipette"]), 100.0))
 
 
 def _limits(panels: list[_Panel], wall: np.ndarray, summary: dict) -> tuple[float, float, float, float]:

@@ -73,7 +73,7 @@ def test_outline_draws_the_outer_fillet_as_the_contact_sees_it():
     """pipette.csv/vtk and the plots' wall follow pipette.outer_corner_radius_um (forms.contact)."""
     scene = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.625))
     rp, ro, rof = 2.5, 3.75, 0.625
-    points = pipette_outline(scene)
+    points = pipette_outline(scene.pipette)
     assert (ro - rof, 0.0) in points and (ro, rof) in points and (ro, 0.0) not in points
     arc = np.array([p for p in points if p[0] >= ro - rof and p[1] <= rof])
     assert len(arc) > 8
