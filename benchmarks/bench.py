@@ -145,9 +145,14 @@ def time_levels(work: Path) -> list[dict]:
         finest = runs[-1]["L"]
         for r in runs:
             ok = r["status"] == "completed" and None not in r["L"] and None not in finest
-            r["error"] = max(abs(a - b) / b for a, b in zip(r["L"], finest)) if ok and r is not runs[-1] else None
+            r["error"] = max_relative_difference(r["L"], finest) if ok and r is not runs[-1] else None
         rows += runs
     return rows
+
+
+def max_relative_difference(values: list[float], reference: list[float]) -> float:
+    """max |a - b| / b over paired samples: the error measure of every study here."""
+    return max(abs(a - b) / b for a, b in zip(values, reference))
 
 
 def richardson_reference(study: list[dict], family: str) -> tuple[list[float] | None, float | None, str]:
@@ -210,11 +215,10 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
     if reference_L is None:  # fewer than three levels finished: the finest one, and say so
         finest = min((r for r in done if r["family"] == "triangle"), key=lambda r: r["mouth"])
         reference_L, how = finest["L"], f"the finest level, mouth {finest['mouth']:g} Rp ({how})"
-    reference = None  # every level gets an error against the extrapolation
     for r in done:
-        r["error"] = max(abs(a - b) / b for a, b in zip(r["L"], reference_L))
+        r["error"] = max_relative_difference(r["L"], reference_L)
     quad_L, quad_order, quad_how = richardson_reference(study, "quadrilateral")
-    cross = (max(abs(a - b) / b for a, b in zip(quad_L, reference_L)) if quad_L is not None else None)
+    cross = max_relative_difference(quad_L, reference_L) if quad_L is not None else None
     pareto, best = [], np.inf
     for r in sorted(done, key=lambda r: r["wall_s"]):
         if r["error"] < best:
@@ -222,7 +226,7 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
             pareto.append(r)
     fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
     for family, marker in zip(FAMILIES, "os"):
-        pts = [r for r in done if r["family"] == family and r is not reference]
+        pts = [r for r in done if r["family"] == family]
         ax.loglog([r["wall_s"] for r in pts], [r["error"] for r in pts], marker, label=family)
         for r in pts:
             ax.annotate(f"{r['mouth']:g}", (r["wall_s"], r["error"]), fontsize=7, xytext=(3, 3),
