@@ -24,19 +24,23 @@ def dp(over_E: float) -> float:
     return over_E * E
 
 
-# L/Rp >= 3 needs the lip rounder than the spec's rf = 0.15 Rp and both model options, off by default
-# (docs/robustness.md): a mouth fillet of 0.25 Rp, an outer fillet of 0.25 Rp (together they round
-# the whole end of the spec's wall) and the volumetric energy with a barrier.
-ROUNDED_WALL = {"inner_diameter_um": 5.0, "wall_thickness_um": 1.25, "corner_radius_um": 0.625,
-                "outer_corner_radius_um": 0.625}
-# on the default triangles (mouth 0.07) this setup stops at L/Rp 2.78 (the quadratic energy gets to
-# 3.07 but collapses the lip to J = 0.03); Q2/Q1 quads at mouth 0.05 reach 3.2
-QUADS_005 = {"element": "quadrilateral", "mouth_size_over_Rp": 0.05, "bulk_size_over_Rp": 0.5}
+# L/Rp >= 3 with the spec's mouth fillet (rf = 0.15 Rp) takes (docs/robustness.md): a mouth mesh
+# fine enough for the lip (0.025 Rp = rf/6; coarser meshes stop earlier), the plain contact penalty
+# (the augmented multiplier update is what stopped the finer meshes), the volumetric energy with a
+# barrier ((S4) crushes the lip to J ~ 0.005 by L/Rp 3) and a 0.1 Rp fillet on the wall's outer
+# edge (the spec's sharp outer corner stops the cell that wraps it at L/Rp 1.9)
+PENALTY = 3000.0  # E/Rp; a stiffer one (5000) makes Newton stop earlier, at L/Rp 2.55
+LARGE_ASPIRATION = dict(
+    material={**ELASTIC, "volumetric": "log"},
+    pipette__outer_corner_radius_um=0.25,
+    mesh={"element": "quadrilateral", "mouth_size_over_Rp": 0.025, "bulk_size_over_Rp": 0.5},
+    solver__contact={"augmented": False, "penalty_E_per_Rp": PENALTY},
+    loading__pressures_Pa=[dp(1.0), dp(2.0), dp(3.0)],
+)
 
 CASES = {
     # name: (scene changes, what a converged run must also satisfy)
-    "large aspiration L/Rp >= 3": dict(material={**ELASTIC, "volumetric": "log"}, pipette=ROUNDED_WALL,
-                                       mesh=QUADS_005, loading__pressures_Pa=[dp(1.0), dp(2.0), dp(3.0)]),
+    "large aspiration L/Rp >= 3": LARGE_ASPIRATION,
     "dp/E = 2": dict(material=ELASTIC, loading__pressures_Pa=[dp(1.0), dp(2.0)]),
     "nu = 0.5 exactly": dict(material={**ELASTIC, "poissons_ratio": 0.5}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
     "nu = 0.499": dict(material={**ELASTIC, "poissons_ratio": 0.499}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
@@ -57,6 +61,8 @@ CASES = {
                                       loading__protocol=[{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 180.0},
                                                          {"ramp_to_Pa": 0.0, "over_s": 0.5}, {"hold_s": 200.0}]),
 }
+# the plain penalty lets the lip sink in by t/eps: about 6 E / 3000 E/Rp = 2e-3 Rp (5 nm) at L/Rp 3
+MAX_PENETRATION = {"large aspiration L/Rp >= 3": 2.5e-3}
 # cases that must get at least this far (L/Rp), converged or not; the states up to there must pass
 # the physical checks
 MUST_REACH = {"large aspiration L/Rp >= 3": 3.0,
@@ -74,12 +80,12 @@ def rows(directory):
         return list(csv.DictReader(f))
 
 
-def check_physics(states, protocol):
+def check_physics(states, protocol, max_penetration=2e-3):
     """Converged: no penetration beyond the accepted tolerance, a bounded volume, L monotone
     in a monotone loading (each segment), and finite everywhere."""
     lengths = np.array([s.length for s in states])
     assert np.all(np.isfinite(lengths))
-    assert max(s.penetration for s in states) <= 2e-3  # Rp; the warning threshold is 1e-3
+    assert max(s.penetration for s in states) <= max_penetration  # Rp; the warning threshold is 1e-3
     assert all(0.5 < 1 + s.volume_change < 1.01 for s in states)  # compression at most
     if protocol is None:
         assert np.all(np.diff(lengths) > -1e-4)
@@ -107,12 +113,12 @@ def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
     record_property("outcome", f"{result.status}: max L/Rp = {reached:.3f}; {result.message}")
     print(f"\nHARD {name}: {result.status}, max L/Rp = {reached:.3f}, states = {len(result.states)}; {result.message}")
     if result.status == "completed":
-        check_physics(result.states, changes.get("loading__protocol"))
+        check_physics(result.states, changes.get("loading__protocol"), MAX_PENETRATION.get(name, 2e-3))
     else:
         check_clean_stop(result, tmp_path)
     if name in MUST_REACH:
         assert reached >= MUST_REACH[name]
         first = next(i for i, s in enumerate(result.states) if s.length >= MUST_REACH[name])
-        check_physics(result.states[:first + 1], None)
+        check_physics(result.states[:first + 1], None, MAX_PENETRATION.get(name, 2e-3))
     if name == "release after a long hold" and result.status == "completed":
         assert result.states[-1].length < 0.05  # recovers (Rp)
