@@ -9,10 +9,11 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 from aspiration.config import parse_scene
 from aspiration.run import run_scene
-from conftest import scene_dict
+from conftest import EXAMPLES, scene_dict
 
 E = 480.0
 ELASTIC = {"model": "neo-hookean", "youngs_modulus_Pa": E, "poissons_ratio": 0.4}
@@ -24,19 +25,10 @@ def dp(over_E: float) -> float:
     return over_E * E
 
 
-# L/Rp >= 3 with the spec's mouth fillet (rf = 0.15 Rp) takes (docs/robustness.md): a mouth mesh
-# fine enough for the lip (0.025 Rp = rf/6; coarser meshes stop earlier), the plain contact penalty
-# (the augmented multiplier update is what stopped the finer meshes), the volumetric energy with a
-# barrier ((S4) crushes the lip to J ~ 0.005 by L/Rp 3) and a 0.1 Rp fillet on the wall's outer
-# edge (the spec's sharp outer corner stops the cell that wraps it at L/Rp 1.9)
-PENALTY = 3000.0  # E/Rp; a stiffer one (5000) makes Newton stop earlier, at L/Rp 2.55
-LARGE_ASPIRATION = dict(
-    material={**ELASTIC, "volumetric": "log"},
-    pipette__outer_corner_radius_um=0.25,
-    mesh={"element": "quadrilateral", "mouth_size_over_Rp": 0.025, "bulk_size_over_Rp": 0.5},
-    solver__contact={"augmented": False, "penalty_E_per_Rp": PENALTY},
-    loading__pressures_Pa=[dp(1.0), dp(2.0), dp(3.0)],
-)
+# L/Rp >= 3 with the spec's mouth fillet: examples/large-aspiration.yaml says what it takes and why
+# (a finer mouth mesh, the plain contact penalty, the log energy, a 0.1 Rp outer fillet)
+LARGE_ASPIRATION = {**{k: v for k, v in yaml.safe_load((EXAMPLES / "large-aspiration.yaml").read_text()).items()
+                       if k != "output"}, "loading__pressures_Pa": [dp(1.0), dp(2.0), dp(3.0)]}  # on to the stop
 
 CASES = {
     # name: (scene changes, what a converged run must also satisfy)
