@@ -128,9 +128,12 @@ class SurfaceAverage:
     """Lumped L2 projection onto the quadratic trace space of the contact surface:
     lambda_i = int t N_i R ds / int N_i R ds over the contact facets, zero elsewhere.
 
-    Each nodal value is a positive-weight average of t over the node's facets, so it sees the
-    pressure at the Gauss points (unlike interpolation at the nodes) and, unlike the consistent
-    projection, it cannot overshoot or alternate in sign between neighbouring nodes.
+    Each nodal value is a weighted average of t over the node's facets, so it sees the pressure
+    at the Gauss points (unlike interpolation at the nodes; that was measured to be worse). On the
+    quadratic trace the weights are not all positive: a P2 vertex function is negative on part of
+    its edges, so a curved pressure profile gives vertex values below it (t = x^2 on an edge gives
+    -0.1 at the vertex where t = 0). docs/robustness.md has what a P1 multiplier, which is a
+    positive average, changes.
     """
 
     def __init__(self, target: fem.Function, source, geometry):
