@@ -53,8 +53,9 @@ CASES = {
                                       loading__protocol=[{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 180.0},
                                                          {"ramp_to_Pa": 0.0, "over_s": 0.5}, {"hold_s": 200.0}]),
 }
+MAX_PENETRATION = 2e-3  # Rp; the warning threshold is 1e-3
 # the plain penalty lets the lip sink in by t/eps: about 6 E / 3000 E/Rp = 2e-3 Rp (5 nm) at L/Rp 3
-MAX_PENETRATION = {"large aspiration L/Rp >= 3": 2.5e-3}
+MAX_PENETRATION_OF = {"large aspiration L/Rp >= 3": 2.5e-3}
 # cases that must get at least this far (L/Rp), converged or not; the states up to there must pass
 # the physical checks
 MUST_REACH = {"large aspiration L/Rp >= 3": 3.0,
@@ -72,12 +73,12 @@ def rows(directory):
         return list(csv.DictReader(f))
 
 
-def check_physics(states, protocol, max_penetration=2e-3):
+def check_physics(states, protocol, max_penetration=MAX_PENETRATION):
     """Converged: no penetration beyond the accepted tolerance, a bounded volume, L monotone
     in a monotone loading (each segment), and finite everywhere."""
     lengths = np.array([s.length for s in states])
     assert np.all(np.isfinite(lengths))
-    assert max(s.penetration for s in states) <= max_penetration  # Rp; the warning threshold is 1e-3
+    assert max(s.penetration for s in states) <= max_penetration
     assert all(0.5 < 1 + s.volume_change < 1.01 for s in states)  # compression at most
     if protocol is None:
         assert np.all(np.diff(lengths) > -1e-4)
@@ -104,13 +105,14 @@ def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
     reached = max((s.length for s in result.states), default=0.0)
     record_property("outcome", f"{result.status}: max L/Rp = {reached:.3f}; {result.message}")
     print(f"\nHARD {name}: {result.status}, max L/Rp = {reached:.3f}, states = {len(result.states)}; {result.message}")
+    max_penetration = MAX_PENETRATION_OF.get(name, MAX_PENETRATION)
     if result.status == "completed":
-        check_physics(result.states, changes.get("loading__protocol"), MAX_PENETRATION.get(name, 2e-3))
+        check_physics(result.states, changes.get("loading__protocol"), max_penetration)
     else:
         check_clean_stop(result, tmp_path)
     if name in MUST_REACH:
         assert reached >= MUST_REACH[name]
         first = next(i for i, s in enumerate(result.states) if s.length >= MUST_REACH[name])
-        check_physics(result.states[:first + 1], None, MAX_PENETRATION.get(name, 2e-3))
+        check_physics(result.states[:first + 1], None, max_penetration)
     if name == "release after a long hold" and result.status == "completed":
         assert result.states[-1].length < 0.05  # recovers (Rp)
