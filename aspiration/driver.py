@@ -404,7 +404,7 @@ class AspirationRun:
                 self._failed(clock, dt, f"t = {self.time:.4g} s", f"t = {end:.4g} s", reports)
                 continue
             self.time = t_new
-            state = self._record(reports, requested=any(math.isclose(t_new, t) for t in outputs + [end]))
+            self._record(reports, requested=any(math.isclose(t_new, t) for t in outputs + [end]))
             clock.succeeded(newton_effort(reports), self.step_factors)
 
     def _jump(self, target: float) -> None:

@@ -248,7 +248,7 @@ and incompressible cells aspirate less at the same dp/E. At small dp/E every cel
 than the half-space line (S2), the more so the smaller and the more compressible it is; the
 compressible small cells stay close to straight, while the large incompressible cell stiffens
 as its tongue grows and crosses below (S2) near dp/E 0.6. A curve that ends early is where the
-continuation stopped (docs/robustness.md: incompressible cells crease under the lip).
+continuation stopped (docs/robustness.md: where incompressible cells stop, and why is still open).
 
 {dc_dp}
 
