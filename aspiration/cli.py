@@ -26,17 +26,27 @@ MODULE_COMMANDS = {
 
 
 def _parser() -> argparse.ArgumentParser:
+    from aspiration import __version__
+
     parser = argparse.ArgumentParser(prog="aspirate", description="Finite-element micropipette aspiration of cells.")
-    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
-    parser.add_argument("-q", "--quiet", action="store_true", help="only errors")
-    sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="solve one scene")
-    run.add_argument("config", type=Path)
+    parser.add_argument("--version", action="version", version=f"aspirate {__version__}")
+    # -q and -v before or after the subcommand: the subcommand's copy only sets what it was given
+    for verbosity in (parser, logging_flags := argparse.ArgumentParser(add_help=False)):
+        default = False if verbosity is parser else argparse.SUPPRESS
+        verbosity.add_argument("-v", "--verbose", action="store_true", default=default, help="debug logging")
+        verbosity.add_argument("-q", "--quiet", action="store_true", default=default, help="only errors")
+
+    def command(name: str, what: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=what, description=what, parents=[logging_flags])
+
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    run = command("run", "solve one scene")
+    run.add_argument("config", type=Path, help="the scene, a YAML file (see the README's config reference)")
     run.add_argument("--out", type=Path, help="output directory (overrides output.directory)")
     run.add_argument("--plot", action="store_true", help="write the plots at the end (as aspirate plot)")
     run.add_argument("--force", action="store_true", help="overwrite results already in the output directory")
-    plot = sub.add_parser("plot", help="PNG plots of a results directory: length.png and shapes.png")
-    plot.add_argument("results", type=Path)
+    plot = command("plot", "PNG plots of a results directory: length.png and shapes.png")
+    plot.add_argument("results", type=Path, help="a results directory, as aspirate run writes it")
     plot.add_argument("--field", metavar="NAME",
                       help="what colours the cells in shapes.png: an array of fields.xdmf (a tensor as its von "
                            "Mises stress, a vector as its magnitude) or NAME.COMPONENT (rr, rz, zz, tt; r, z); "
@@ -45,13 +55,16 @@ def _parser() -> argparse.ArgumentParser:
                       help="the snapshots in shapes.png, by XDMF time (s for protocols, 0, 1, 2, ... for "
                            "equilibria); default the tare, the end of the first ramp and of the hold after it, "
                            "or the tare, the middle and the last requested pressure")
-    check = sub.add_parser("check", help="validate a scene without solving")
-    check.add_argument("config", type=Path)
+    plot.add_argument("--clip", action="store_true",
+                      help="end the colour scale of shapes.png below the few peaks at the contact corner (at the "
+                           "value exceeded on 0.5%% of the drawn area); default: the whole range")
+    check = command("check", "validate a scene without solving")
+    check.add_argument("config", type=Path, help="the scene, a YAML file")
     for name, (module, what) in MODULE_COMMANDS.items():
-        importlib.import_module(module).add_arguments(sub.add_parser(name, help=what))
+        importlib.import_module(module).add_arguments(command(name, what))
     for name, what in NOT_YET.items():
-        p = sub.add_parser(name, help=f"not available yet: {what}")
-        p.add_argument("args", nargs="*")
+        p = command(name, f"not available yet: {what}")
+        p.add_argument("args", nargs="*", help="ignored")
     return parser
 
 
@@ -69,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command in MODULE_COMMANDS:
         return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)
     if args.command == "plot":
-        return _plot(args.results, args.field, args.times)
+        return _plot(args.results, args.field, args.times, args.clip)
     try:
         scene = load_scene(args.config)
     except ConfigError as exc:
@@ -80,35 +93,46 @@ def main(argv: list[str] | None = None) -> int:
     return _run(scene, args.out or Path(scene.output.directory), args.plot, args.force)
 
 
-def _plot(results: Path, field: str | None = None, times: list[float] | None = None) -> int:
-    """length.png, then shapes.png. A run without fields (output.fields: false) gets length.png
-    and a notice, unless --field or --times asked for the shapes: then that is an error."""
+def _plot(results: Path, field: str | None = None, times: list[float] | None = None, clip: bool = False) -> int:
+    """length.png, then shapes.png, once every argument has been checked against the results.
+    A run without fields (output.fields: false) gets length.png and a notice, unless --field or
+    --times asked for the shapes: then that is an error."""
     from mpi4py import MPI
 
-    from aspiration.plots import NoFields, ResultsError, plot_length, plot_shapes
+    from aspiration.plots import NoFields, ResultsError, draw_shapes, plan_shapes, plot_length, read_results
 
     if MPI.COMM_WORLD.rank != 0:
         return EXIT_OK
     try:
-        say(f"wrote {plot_length(results)}")
-        say(f"wrote {plot_shapes(results, field, times)}")
-    except NoFields as exc:
-        if field is not None or times:
-            return report_error(f"{exc}: no shapes to draw", EXIT_BAD_INPUT)
-        say(f"skipped shapes.png: {exc}")
+        read = read_results(results)
+        try:
+            shapes, no_shapes = plan_shapes(results, field, times, read, clip), None
+        except NoFields as exc:
+            if field is not None or times:
+                return report_error(f"{exc}: no shapes to draw", EXIT_BAD_INPUT)
+            shapes, no_shapes = None, exc
+        say(f"wrote {plot_length(results, results=read)}")
+        if shapes is not None:
+            say(f"wrote {draw_shapes(shapes, results / 'shapes.png')}")
+        else:
+            say(f"skipped shapes.png: {no_shapes}")
     except ResultsError as exc:
         return report_error(str(exc), EXIT_BAD_INPUT)
+    except OSError as exc:  # a results directory that can be read but not written
+        return report_error(f"{exc.filename or results}: cannot write the plot ({exc.strerror or exc})",
+                            EXIT_BAD_INPUT)
     return EXIT_OK
 
 
 def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
     from aspiration.driver import StopOnSignals
+    from aspiration.outputs import OutputError
     from aspiration.run import OutputExists, run_scene
 
     try:
         with StopOnSignals():  # Ctrl-C or SIGTERM: finish the current state, write, exit
             result = run_scene(scene, out, force=force)
-    except OutputExists as exc:
+    except (OutputExists, OutputError) as exc:
         return report_error(str(exc), EXIT_BAD_INPUT)
     except KeyboardInterrupt:
         return report_error(f"interrupted: the states finished so far are in {out}", EXIT_INTERRUPTED)

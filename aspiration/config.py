@@ -8,6 +8,7 @@ and what is allowed (`ConfigError`).
 from __future__ import annotations
 
 import difflib
+import stat
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -33,10 +34,16 @@ class Cell(Strict):
 class Pipette(Strict):
     inner_diameter_um: Positive
     wall_thickness_um: Positive | None = Field(None, description="default: half the inner radius")
-    corner_radius_um: Positive | None = Field(None, description="mouth fillet; default 0.15 Rp (spec §2)")
+    corner_radius_um: Positive | None = Field(
+        None, description="mouth edge rounding, as the radius of the circular fillet it stands for; default "
+                          "0.15 Rp (docs/model.md §2)")
     outer_corner_radius_um: Positive | None = Field(
-        None, description="fillet of the wall's outer edge (r = Ro, z = 0); default none: sharp, as in "
-                          "spec §2 (docs/robustness.md: a cell aspirated far wraps around it)")
+        None, description="rounding of the wall's outer edge (r = Ro, z = 0), as a fillet radius; default: the "
+                          "mouth's, capped so that both roundings fit on the end face (docs/model.md §2)")
+    fillet_exponent: Annotated[float, Field(ge=2.0, le=6.0, allow_inf_nan=False)] = Field(
+        3.0, description="superellipse exponent n of both roundings: 2 is a circular fillet; n > 2 has no "
+                         "curvature jump where it meets the faces (docs/design.md), and n = 3 lies within 0.02 rf "
+                         "of the circle")
 
     @property
     def inner_radius_um(self) -> float:
@@ -50,23 +57,38 @@ class Pipette(Strict):
     def corner_um(self) -> float:
         return self.corner_radius_um if self.corner_radius_um is not None else 0.15 * self.inner_radius_um
 
+    def _extent(self, fillet_um: float) -> float:
+        """How far a rounding reaches along the end face (its superellipse size)."""
+        from meshes.pipette import superellipse_size
+
+        return superellipse_size(fillet_um, self.fillet_exponent)
+
+    @property
+    def outer_corner_um(self) -> float:
+        if self.outer_corner_radius_um is not None:
+            return self.outer_corner_radius_um
+        room = self.wall_um - self._extent(self.corner_um)  # what the mouth rounding leaves of the end face
+        return min(self.corner_um, room * self.corner_um / self._extent(self.corner_um))
+
     @model_validator(mode="after")
-    def _fillet_fits(self) -> Pipette:
-        if self.corner_um >= self.wall_um:
+    def _roundings_fit(self) -> Pipette:
+        mouth = self._extent(self.corner_um)
+        if mouth >= self.wall_um:
             raise ValueError(
-                f"pipette.corner_radius_um = {self.corner_um:g} must be smaller than pipette.wall_thickness_um = "
-                f"{self.wall_um:g}: the mouth fillet has to fit inside the wall"
+                f"pipette.corner_radius_um = {self.corner_um:g} rounds {mouth:.3g} um of the end face, more than "
+                f"pipette.wall_thickness_um = {self.wall_um:g}: use a smaller radius or a thicker wall"
             )
-        if self.corner_um > 0.5 * self.inner_radius_um:
+        if mouth > 0.5 * self.inner_radius_um:
             raise ValueError(
-                f"pipette.corner_radius_um = {self.corner_um:g} must be at most half the inner radius "
-                f"({0.5 * self.inner_radius_um:g} um)"
+                f"pipette.corner_radius_um = {self.corner_um:g} rounds {mouth:.3g} um of the bore, more than half "
+                f"the inner radius ({0.5 * self.inner_radius_um:g} um): use a smaller radius"
             )
         outer = self.outer_corner_radius_um
-        if outer is not None and self.corner_um + outer > self.wall_um:
+        if outer is not None and mouth + self._extent(outer) > self.wall_um:
             raise ValueError(
-                f"pipette.outer_corner_radius_um = {outer:g} plus the mouth fillet {self.corner_um:g} must not exceed "
-                f"pipette.wall_thickness_um = {self.wall_um:g}: both fillets have to fit on the end face"
+                f"pipette.outer_corner_radius_um = {outer:g} and the mouth's {self.corner_um:g} round "
+                f"{mouth + self._extent(outer):.3g} um of the end face, more than pipette.wall_thickness_um = "
+                f"{self.wall_um:g}: both roundings have to fit on it"
             )
         return self
 
@@ -80,10 +102,10 @@ class NeoHookeanMaterial(Strict):
     volumetric: Literal["quadratic", "log"] = Field(
         "quadratic", description="volumetric energy U(J): quadratic, kappa/2 (J - 1)^2 as in (S4); log, "
                                  "kappa/4 (J^2 - 1 - 2 ln J), the same to second order in J - 1 but with a barrier "
-                                 "as J -> 0 (not in the spec; docs/robustness.md)")
+                                 "as J -> 0 (not in the study; docs/robustness.md)")
     cortical_tension_N_per_m: NonNegative = Field(
         0.0, description="isotropic tension gamma of the cell's surface (the cortex), energy gamma x current area, "
-                         "on the whole cell surface; 0 = off, as in the spec (cells: about 1e-5 to 1e-3; "
+                         "on the whole cell surface; 0 = off, as in the study (cells: about 1e-5 to 1e-3; "
                          "docs/robustness.md)")
 
     @property
@@ -132,7 +154,8 @@ TIME_DEPENDENT_MODELS = ("viscoelastic", "biphasic")
 
 
 class Ramp(Strict):
-    """Change the suction linearly to ramp_to_Pa (on top of the tare) over over_s (0: a step)."""
+    """Change the suction linearly to ramp_to_Pa (the total suction, at least the tare; the tare
+    itself is a release) over over_s (0: a step)."""
 
     ramp_to_Pa: NonNegative
     over_s: NonNegative
@@ -158,8 +181,8 @@ _UNION_TAGS = {"neo-hookean", "viscoelastic", "biphasic", "ramp", "hold"}
 
 
 class Loading(Strict):
-    """Equilibria (`pressures_Pa`, total suction) or a time protocol (`protocol`, suction on
-    top of the tare; time 0 is the end of the tare)."""
+    """Equilibria (`pressures_Pa`) or a time protocol (`protocol`; time 0 is the end of the tare).
+    Every pressure is the total suction below the bath, the tare's included."""
 
     tare_pressure_Pa: Positive
     pressures_Pa: Annotated[list[Positive], Field(min_length=1)] | None = None
@@ -169,11 +192,15 @@ class Loading(Strict):
     def _one_kind(self) -> Loading:
         if (self.pressures_Pa is None) == (self.protocol is None):
             raise ValueError("give exactly one of loading.pressures_Pa (equilibria) or loading.protocol (in time)")
-        for i, p in enumerate(self.pressures_Pa or []):
+        targets = [(f"pressures_Pa[{i}]", p) for i, p in enumerate(self.pressures_Pa or [])]
+        targets += [(f"protocol[{i}].ramp_to_Pa", s.ramp_to_Pa) for i, s in enumerate(self.protocol or [])
+                    if isinstance(s, Ramp)]
+        for key, p in targets:
             if p < self.tare_pressure_Pa:
                 raise ValueError(
-                    f"loading.pressures_Pa[{i}] = {p:g} is below loading.tare_pressure_Pa = {self.tare_pressure_Pa:g}: "
-                    "the tare holds the cell on the lip, so every pressure must be at least the tare"
+                    f"loading.{key} = {p:g} is below loading.tare_pressure_Pa = {self.tare_pressure_Pa:g}: "
+                    "the tare holds the cell on the lip, so every pressure (a total suction) must be at least "
+                    "the tare"
                 )
         return self
 
@@ -181,9 +208,20 @@ class Loading(Strict):
     def duration_s(self) -> float:
         return sum(seg.over_s if isinstance(seg, Ramp) else seg.hold_s for seg in self.protocol or [])
 
+    def suction_history(self) -> tuple[list[float], list[float]]:
+        """The protocol's corners: times (s) and total suctions (Pa), from the tare at time 0;
+        a step (over_s: 0) is two corners at one time."""
+        times, suctions = [0.0], [self.tare_pressure_Pa]
+        for segment in self.protocol or []:
+            ramp = isinstance(segment, Ramp)
+            times.append(times[-1] + (segment.over_s if ramp else segment.hold_s))
+            suctions.append(segment.ramp_to_Pa if ramp else suctions[-1])
+        return times, suctions
+
 
 class MeshSettings(Strict):
-    """Element sizes are in units of the pipette inner radius Rp."""
+    """Element sizes are in units of the pipette inner radius Rp; the mouth size is capped at the
+    size of the mouth's rounding (a sharp lip refines its own mesh)."""
 
     element: Literal["quadrilateral", "triangle"] = "triangle"
     mouth_size_over_Rp: Annotated[float, Field(gt=0, le=0.5)] = 0.07
@@ -193,6 +231,10 @@ class MeshSettings(Strict):
     quadrature_degree: Annotated[int, Field(ge=2, le=12)] = 4
     mouth_band_over_Rp: Annotated[float, Field(gt=0)] = 1.0
     contact_margin_over_Rp: Annotated[float, Field(gt=0)] = 2.0
+    surface_size_over_Rp: Annotated[float, Field(gt=0, le=0.5)] | None = Field(
+        None, description="a finer size on the surface of the mouth band (none: the mouth size), graded to the "
+                          "mouth size over surface_depth_over_Rp: the layer the lip squeezes")
+    surface_depth_over_Rp: Annotated[float, Field(gt=0)] = 0.1
 
     def scaled(self, size: float) -> float:
         """Every refinement level halves every size."""
@@ -200,20 +242,22 @@ class MeshSettings(Strict):
 
 
 class NewtonSettings(Strict):
+    """Damped Newton (aspiration.newton): converged when the residual norm falls below
+    max(rtol x its first value, atol); max_iterations is a safeguard, not a target."""
+
     rtol: Positive = 1e-9
     atol: Positive = 1e-10
-    max_iterations: Annotated[int, Field(ge=1, le=100)] = 8
-    line_search: Literal["basic", "bt", "l2", "cp"] = "basic"
+    max_iterations: Annotated[int, Field(ge=1, le=200)] = 30
 
 
 class SteppingSettings(Strict):
     """Load continuation; increments are measured in dp/E."""
 
-    initial_increment: Annotated[float, Field(gt=0, le=1)] = 0.05
-    min_increment: Annotated[float, Field(gt=0)] = 1e-5
-    max_increment: Annotated[float, Field(gt=0)] = 0.25
-    target_iterations: Annotated[int, Field(ge=2, le=20)] = 4
-    growth: Annotated[float, Field(gt=1, le=4)] = 1.5
+    initial_increment: Annotated[float, Field(gt=0, le=1)] = 0.2
+    min_increment: Annotated[float, Field(gt=0)] = 1e-4
+    max_increment: Annotated[float, Field(gt=0)] = 1.0
+    target_iterations: Annotated[int, Field(ge=2, le=50)] = 8
+    growth: Annotated[float, Field(gt=1, le=4)] = 2.0
     cutback: Annotated[float, Field(gt=0, lt=1)] = 0.5
     max_states: Annotated[int, Field(ge=10)] = 5000  # a run that needs more has stalled
 
@@ -235,7 +279,7 @@ class TimeSteppingSettings(Strict):
 class DarcySettings(Strict):
     """Nitsche penalty gamma (times k / h) for the free-surface pressure, and the contact
     pressure (units of E) over which the surface turns from free (p prescribed) to sealed.
-    lumen_pressure: 'pipette' (spec §4: p = -dp on the lumen side, so fluid seeps through the
+    lumen_pressure: 'pipette' (docs/model.md §4: p = -dp on the lumen side, so fluid seeps through the
     cell into the pipette) or 'bath' (p = 0 on the whole free surface: no seepage, and the
     drained limit is the compressible elastic cell; a verification switch)."""
 
@@ -245,14 +289,16 @@ class DarcySettings(Strict):
 
 
 class ContactSettings(Strict):
-    """Penalty eps in units of E/Rp; the onset band in units of E (contact pressure).
-    augmented: update the contact multiplier after every accepted state (augmented Lagrangian
-    along the continuation); false gives a plain penalty."""
+    """Penalty contact (forms.contact): stiffness penalty_factor G / h, h the cell size, so the
+    penetration falls with the mesh; the onset band of the contact pressure is in units of E.
+    max_penetration_over_Rp only triggers a warning: the CSV has the penetration of every state."""
 
-    augmented: bool = True
-    penalty_E_per_Rp: Positive = 1.0e3
+    penalty_factor: Positive = 300.0
     smoothing_band_E: Positive = 0.02
-    max_penetration_over_Rp: Positive = 1.0e-3
+    sealed_over_suction: Positive = Field(
+        1.0, description="contact pressure, in units of the suction, over which the suction fades out as the surface "
+                         "presses on the glass: it acts on the free lumen-side surface, the glass carries the rest")
+    max_penetration_over_Rp: Positive = 5.0e-3
 
 
 class SealSettings(Strict):
@@ -260,11 +306,10 @@ class SealSettings(Strict):
 
 
 class SeatingSettings(Strict):
-    """The seating ladder: spring stiffnesses (E/Rp) at the soft penalty, then penalties up to the
-    working value. The last spring step is always followed by a solve with no spring at all."""
+    """The seating ladder: a weak axial spring (units of E/Rp) holds the cell while the tare pulls it
+    onto the lip; each solve starts from the last, and the ladder ends with the spring removed."""
 
-    spring_E_per_Rp: Annotated[list[Positive], Field(min_length=1)] = [10.0, 1.0, 0.1, 1e-2, 1e-3, 1e-4]
-    soft_penalty_E_per_Rp: Positive = 1.0e2
+    spring_E_per_Rp: Annotated[list[Positive], Field(min_length=1)] = [10.0, 1.0, 0.1, 1e-2]
 
 
 class SolverSettings(Strict):
@@ -358,9 +403,10 @@ def _fitted_into_material(data: Any) -> Any:
     if not isinstance(parameters, dict):
         return data
     material = dict(data["material"])
+    model = material.get("model")
+    own = FIT_MODEL_PARAMETERS.get(model, ()) if isinstance(model, str) else ()
     for name, p in parameters.items():  # only the model's own keys: others get their own error later
-        if name in FIT_MODEL_PARAMETERS.get(material.get("model"), ()) and isinstance(p, dict) \
-                and isinstance(p.get("initial"), int | float):
+        if name in own and isinstance(p, dict) and isinstance(p.get("initial"), int | float):
             material.setdefault(name, p["initial"])
     return {**data, "material": material}
 
@@ -457,8 +503,9 @@ class Scene(Strict):
                                          and isinstance(protocol[1], Hold)):
             raise ValueError(f"loading.protocol: a creep fit needs one ramp then one hold (got {len(protocol)} "
                              "segments): the time rescaling of docs/fitting.md holds for a single suction step")
-        if protocol is not None and protocol[0].ramp_to_Pa == 0:
-            raise ValueError("loading.protocol[0].ramp_to_Pa = 0: a creep fit needs a suction step above the tare")
+        if protocol is not None and protocol[0].ramp_to_Pa <= self.loading.tare_pressure_Pa:
+            raise ValueError(f"loading.protocol[0].ramp_to_Pa = {protocol[0].ramp_to_Pa:g}: a creep fit needs a "
+                             "suction step above the tare")
         return self
 
 
@@ -466,6 +513,9 @@ class Scene(Strict):
 
 def parse_scene(data: Any, source: str = "config") -> Scene:
     """Validate a mapping into a Scene or raise ConfigError with one line per problem."""
+    if isinstance(data, dict) and "base" in data and "cell" not in data:
+        raise ConfigError(f"{source}: this is a sweep file (base, grid or scenes), not a scene: "
+                          f"run it with 'aspirate sweep {source}'")
     return validate_mapping(Scene, data, f"{source}: the top level must be a mapping of sections (cell, pipette, ...)",
                             describe_error)
 
@@ -481,17 +531,107 @@ def validate_mapping(model: type[BaseModel], data: Any, not_a_mapping: str, desc
         raise ConfigError("\n".join(dict.fromkeys(describe(err) for err in exc.errors()))) from None
 
 
-def read_yaml(path: str | Path) -> Any:
-    """A YAML file's content, or a one-line ConfigError (missing file, bad YAML with its line)."""
-    path = Path(path)
+# Hostile input fails before it costs time or memory: a scene is a few hundred bytes and a few
+# levels deep, so these bounds are far above any real one.
+MAX_CONFIG_BYTES = 1 << 20
+MAX_YAML_DEPTH = 50
+MAX_YAML_NODES = 100_000  # counted with every alias expanded: an alias bomb stops here
+
+
+def read_text(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES, error: type[Exception] = None,
+              missing: str = "no such file") -> str:
+    """The UTF-8 text of a regular file, or one line in `error` (ConfigError by default) saying
+    why not: missing, a directory, a device or pipe (reading it could block), a symlink loop,
+    unreadable, larger than max_bytes (checked before reading), or not UTF-8 text."""
+    path, error = Path(path), error or ConfigError
     try:
-        return yaml.safe_load(path.read_text())
+        info = path.stat()
     except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
+        raise error(f"{path}: {missing}") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise error(f"{path}: is a directory, not a file")
+    if not stat.S_ISREG(info.st_mode):
+        raise error(f"{path}: is not a regular file (a device, pipe or socket)")
+    too_large = f"{path}: larger than {max_bytes} bytes: not a file this command reads"
+    if info.st_size > max_bytes:
+        raise error(too_large)
+    try:
+        with path.open("rb") as f:
+            raw = f.read(max_bytes + 1)  # a file that grows while read still stops at the cap
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if len(raw) > max_bytes:
+        raise error(too_large)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not a text file (line {raw[:exc.start].count(b'\n') + 1} is not UTF-8)") from None
+    if "\0" in text:
+        raise error(f"{path}: not a text file (it holds NUL bytes)")
+    return text
+
+
+class _Refused(yaml.YAMLError):
+    """A YAML document refused while it is composed, before anything is built from it."""
+
+    def __init__(self, problem: str, mark):
+        super().__init__(problem)
+        self.problem, self.problem_mark = problem, mark
+
+
+class BoundedLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses, while composing the node graph (aliases still shared), a
+    document nested deeper than MAX_YAML_DEPTH, one that stands for more than MAX_YAML_NODES
+    nodes once its aliases are expanded, and an alias inside its own anchor (a cycle)."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+        self._expanded: dict[int, int] = {}  # id(node) -> the nodes it stands for
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):  # the anchored node, shared: its size is known unless it is open
+            event = self.peek_event()
+            if event.anchor in self.anchors and id(self.anchors[event.anchor]) not in self._expanded:
+                raise _Refused("an alias refers to the node that holds it (a cycle)", event.start_mark)
+            return super().compose_node(parent, index)
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise _Refused(f"nested deeper than {MAX_YAML_DEPTH} levels", self.peek_event().start_mark)
+            node = super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+        if isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        else:
+            children = node.value if isinstance(node, yaml.SequenceNode) else []
+        self._expanded[id(node)] = 1 + sum(self._expanded[id(c)] for c in children)
+        if self._expanded[id(node)] > MAX_YAML_NODES:
+            raise _Refused(f"stands for more than {MAX_YAML_NODES} values once its aliases are expanded",
+                           node.start_mark)
+        return node
+
+
+def read_yaml(path: str | Path) -> Any:
+    """A YAML file's content, or a one-line ConfigError (see read_text; bad YAML with its line;
+    too deep, too many values or a cyclic alias, refused before they are expanded)."""
+    path = Path(path)
+    text = read_text(path)
+    if not text.strip() or all(line.lstrip().startswith("#") for line in text.splitlines() if line.strip()):
+        raise ConfigError(f"{path}: empty file (nothing but blank lines and comments)")
+    try:
+        return yaml.load(text, Loader=BoundedLoader)  # noqa: S506 - a SafeLoader
+    except _Refused as exc:
+        raise ConfigError(f"{path}: line {exc.problem_mark.line + 1}: refused: {exc.problem}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}:{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
+        raise ConfigError(f"{path}:{where}: not valid YAML ({getattr(exc, 'problem', None) or exc})") from None
+    except (ValueError, OverflowError) as exc:  # a value YAML parses but Python cannot hold (a date, a huge int)
+        raise ConfigError(f"{path}: a value cannot be read ({_clip(str(exc))})") from None
 
 
 def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> Scene:
@@ -526,7 +666,7 @@ def describe_error(err: dict, root: type[BaseModel] | None = None) -> str:
     value = err.get("input")
     if kind == "union_tag_invalid":  # the tag is the offending key, not the whole mapping
         key, value = f"{key}.{_union_key(err)}", err.get("ctx", {}).get("tag")
-    shown = f"{value!r}" if not isinstance(value, dict) else "a mapping"
+    shown = _clip(repr(value)) if not isinstance(value, dict) else "a mapping"
     return f"{key} = {shown}: {explain_error(err)}"
 
 
@@ -534,9 +674,14 @@ def _union_key(err: dict) -> str:
     return str(err.get("ctx", {}).get("discriminator", "")).strip("'")
 
 
+def _clip(text: str, width: int = 60) -> str:
+    """At most `width` characters: a message quotes a value, not a whole file."""
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
 def format_key(loc: list[str]) -> str:
     out = ""
-    for part in loc:
+    for part in map(_clip, loc):
         out += f"[{part}]" if part.isdigit() else (f".{part}" if out else part)
     return out
 

@@ -101,7 +101,7 @@ def biphasic_steady_curve(work: Path, level: Level, nu: float):
     data = _example("biphasic")
     data["material"]["poissons_ratio"] = nu
     top = max(level.dp_over_E) * E
-    data["loading"]["protocol"] = [{"ramp_to_Pa": top, "over_s": level.ramp_s}]
+    data["loading"]["protocol"] = [{"ramp_to_Pa": data["loading"]["tare_pressure_Pa"] + top, "over_s": level.ramp_s}]
     data["output"] = {"times_s": [x / max(level.dp_over_E) * level.ramp_s for x in level.dp_over_E]}
     data["mesh"] = {**data.get("mesh", {}), **level.mesh}
     result, _ = _solve(data, work, f"biphasic-slow-nu{nu}")
@@ -199,8 +199,9 @@ def figure_creep(work: Path, out: Path, level: Level, notes: list[str]) -> tuple
     data["loading"]["protocol"][1]["hold_s"] = level.hold_s
     data["mesh"] = {**data.get("mesh", {}), **level.mesh}
     result, directory = _solve(data, work, "creep", fields=True)
-    step = data["loading"]["protocol"][0]["ramp_to_Pa"]
-    fig, ax = _axes(f"Creep at {step:g} Pa: examples/creep.yaml (not fitted) against the average cell (S1)")
+    suction, tare = data["loading"]["protocol"][0]["ramp_to_Pa"], data["loading"]["tare_pressure_Pa"]
+    step = suction - tare  # (S1)'s dp: L is measured from the tare
+    fig, ax = _axes(f"Creep at {suction:g} Pa: examples/creep.yaml (not fitted) against the average cell (S1)")
     t = np.array([s.time for s in result.states])
     L = np.array([s.length for s in result.states])
     ax.plot(t, L, "-", label="finite elements, beta = 1, lambda = 20 s")
@@ -264,7 +265,7 @@ formula (S2) assumes nu = 0.5, so it overestimates E for compressible cells.
 ![](biphasic_steady.png)
 
 A biphasic cell with an elastic skeleton (S8)-(S10), ramped slowly enough that every state is
-drained. With the spec's conditions (p = -dp inside the pipette) fluid seeps through the cell
+drained. With the study's conditions (p = -dp inside the pipette) fluid seeps through the cell
 into the pipette, and the steady state lies between the compressible elastic cell (the same
 skeleton, no fluid) and the incompressible one with the same G: the reference study's finding.
 

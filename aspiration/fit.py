@@ -34,7 +34,7 @@ import numpy as np
 from mpi4py import MPI
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, report_error, say
-from aspiration.config import ConfigError, FitParameter, Hold, Ramp, Scene, load_scene
+from aspiration.config import ConfigError, FitParameter, Hold, Ramp, Scene, load_scene, read_text
 
 log = logging.getLogger("aspiration")
 
@@ -49,6 +49,7 @@ SATURATION = 50.0  # solves run to 50 (1 + beta) lambda, then flat (on the examp
 # lambda, docs/fitting.md).
 RESCALING_TOLERANCE = (0.25, 3e-3)
 MAX_PASSES = 3  # least-squares passes, the anchor lambda moving to the fit after each
+MAX_DATA_BYTES = 64 << 20  # a measured curve is kilobytes; past this it is not one
 
 
 class DataError(ValueError):
@@ -79,13 +80,8 @@ class Measured:
 def read_data(path: Path) -> Measured:
     """The CSV as numbers, with one line naming the row and the fix for anything unusable.
     Lines starting with '#' are comments."""
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise DataError(f"fit.data = '{path}': no such file (a relative path is relative to the config "
-                        "file's folder)") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"{path}: cannot be read ({exc})") from None
+    text = read_text(path, MAX_DATA_BYTES, DataError,
+                     missing="no such file (fit.data: a relative path is relative to the config file's folder)")
     lines = [(n, line) for n, line in enumerate(text.splitlines(), 1)
              if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
@@ -186,6 +182,7 @@ class Solves:
 
         self.geometry = build_geometry(scene, comm)
         self.count, self.seconds = 0, 0.0
+        self.stop_reason: str | None = None  # why the last solve stopped before its loading ended
 
     def states(self, scene: Scene, stop_length: float = math.inf) -> tuple[list, bool]:
         """The converged states, and whether the loading was completed. A solve stops early when
@@ -203,13 +200,13 @@ class Solves:
                 raise _Overshoot
 
         run = AspirationRun(scene, problem, equilibrium, on_state)
-        complete = False
+        complete, self.stop_reason = False, None
         try:
             run.seat()
             run.load()
             complete = True
-        except RunFailed as exc:
-            log.info("  solve stopped early: %s", exc)
+        except RunFailed as exc:  # the caller says what that means for the fit
+            self.stop_reason = str(exc)
         except _Overshoot:
             log.debug("  solve stopped at L/Rp = %.3f, past what the data can use", run.states[-1].length)
         self.count += 1
@@ -259,8 +256,9 @@ class ElasticModel:
         self._g = PchipInterpolator(np.log(s), np.array([st.length for st in states]))
         # below this E the largest suction needs s beyond the continuation
         self.lowest_E = max(lowest, data.x.max() / s[-1] * (1 + 1e-9))
-        log.info("continuation over dp/E: %d states from %.4g to %.4g (covers E >= %.4g Pa)", len(states),
-                 s[0], s[-1], self.lowest_E)
+        ended = f"where it stopped ({solves.stop_reason})" if solves.stop_reason else "as planned"
+        log.info("continuation over dp/E: %d states from %.4g to %.4g, %s; it covers E >= %.4g Pa", len(states),
+                 s[0], s[-1], ended, self.lowest_E)
 
     def _g_at(self, s: np.ndarray, derivative: int = 0) -> np.ndarray:
         s = np.asarray(s, dtype=float)
@@ -317,7 +315,7 @@ class CreepModel:
                  derivative_step: float, bounds: dict[str, list[float]], cache: dict):
         ramp = scene.loading.protocol[0]
         self.scene, self.solves, self.cache = scene, solves, cache
-        self.times, self.step_Pa, self.ramp_s = data.x, ramp.ramp_to_Pa, ramp.over_s
+        self.times, self.suction_Pa, self.ramp_s = data.x, ramp.ramp_to_Pa, ramp.over_s
         self.anchor_s, self.ramp_theta = anchor_s, ramp.over_s / anchor_s
         self.longest_theta = self.theta(data.x.max(), lowest_relaxation_s)
         self.stop_length = _overshoot_length(data, scene)
@@ -349,13 +347,15 @@ class CreepModel:
     def _solve(self, youngs_Pa: float, beta: float) -> CreepCurve:
         """Time in units of lambda: the FE scene has lambda = 1 s and the ramp r / lambda_a."""
         end = max(min(self.longest_theta, SATURATION * (1 + beta)), 2 * self.ramp_theta, 1e-6)
-        protocol = [Ramp(ramp_to_Pa=self.step_Pa, over_s=self.ramp_theta), Hold(hold_s=end - self.ramp_theta)]
+        protocol = [Ramp(ramp_to_Pa=self.suction_Pa, over_s=self.ramp_theta), Hold(hold_s=end - self.ramp_theta)]
         variant = _with_material(self.scene, youngs_modulus_Pa=youngs_Pa, beta=beta, relaxation_time_s=1.0)
         variant = variant.model_copy(update={"loading": self.scene.loading.model_copy(update={"protocol": protocol})})
         t0 = time.perf_counter()
         states, complete = self.solves.states(variant, self.stop_length)
-        log.info("solve %d: E = %.5g Pa, beta = %.5g (ramp %.3g lambda, to %.3g lambda): %d states, %.1f s",
-                 self.solves.count, youngs_Pa, beta, self.ramp_theta, end, len(states), time.perf_counter() - t0)
+        ended = f", stopped at {states[-1].time:.4g} lambda ({self.solves.stop_reason})" if self.solves.stop_reason else ""
+        log.info("solve %d: E = %.5g Pa, beta = %.5g (ramp %.3g lambda, to %.3g lambda): %d states, %.1f s%s",
+                 self.solves.count, youngs_Pa, beta, self.ramp_theta, end, len(states), time.perf_counter() - t0,
+                 ended)
         return CreepCurve(np.array([s.time for s in states]), np.array([s.length for s in states]), complete)
 
     def lengths(self, values: dict, times: np.ndarray | None = None) -> np.ndarray:
@@ -395,8 +395,9 @@ class Pass:
 
 
 def least_squares_pass(model, target: np.ndarray, fitted: dict[str, FitParameter], fixed: dict[str, float],
-                       start: dict[str, float], settings) -> Pass:
-    """Bounded trust-region least squares (scipy's trf, which backs off from undefined points)."""
+                       start: dict[str, float], settings, rp_um: float) -> Pass:
+    """Bounded trust-region least squares (scipy's trf, which backs off from undefined points);
+    target and residuals in L/Rp, logged in um (rp_um)."""
     from scipy.optimize import least_squares
 
     names = list(fitted)
@@ -408,8 +409,8 @@ def least_squares_pass(model, target: np.ndarray, fitted: dict[str, FitParameter
 
     def residuals(x):
         r = model.lengths(values(x)) - target
-        log.info("  %s: rms %.4g Rp", ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, x)),
-                 math.sqrt(np.mean(r**2)) if np.all(np.isfinite(r)) else math.nan)
+        log.info("  %s: rms %.4g um", ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, x)),
+                 rp_um * math.sqrt(np.mean(r**2)) if np.all(np.isfinite(r)) else math.nan)
         return r
 
     x0 = np.clip([start[n] for n in names], lower, upper)
@@ -450,13 +451,45 @@ class FitResult:
     solves: int
     solve_seconds: float
     wall_seconds: float
+    warnings: list[dict] = field(default_factory=list)  # {message, count}: what the solves warned about
+
+    @property
+    def limit(self) -> str | None:
+        """Why the answer is not a free minimum, in one phrase; None if it is one."""
+        if not self.fit.converged:
+            return f"the least squares did not converge ({self.fit.message})"
+        for name, p in self.scene.fit.parameters.fitted.items():
+            value = self.fit.values[name]
+            if _at_bound(value, p.bounds):
+                return f"{name} = {value:.5g} is at its bound: widen fit.parameters.{name}.bounds"
+        lowest = getattr(self.model, "lowest_E", None)  # elastic fits: where the continuation's reach ends
+        E = self.fit.values.get("youngs_modulus_Pa")
+        if lowest is not None and E <= lowest * (1 + 1e-6):
+            return (f"youngs_modulus_Pa = {E:.5g} is the lowest E the continuation over dp/E covers (it stopped at "
+                    f"dp/E = {self.model.s_range[1]:.4g}): a softer cell would need a larger aspiration than the "
+                    "solver reached")
+        return None
 
     @property
     def status(self) -> str:
-        return "converged" if self.fit.converged else "not converged"
+        return "converged" if self.limit is None else "not converged" if not self.fit.converged else "limited"
 
 
 def fit_scene(scene: Scene, data: Measured, comm: MPI.Comm = MPI.COMM_WORLD) -> FitResult:
+    """The fit; its warnings are counted in the result and repeated at the end."""
+    from aspiration.logs import WarningTally
+
+    tally = WarningTally()
+    try:
+        with tally:
+            result = _fit(scene, data, comm)
+        result.warnings = tally.as_list()
+        return result
+    finally:
+        tally.repeat("the fit")
+
+
+def _fit(scene: Scene, data: Measured, comm: MPI.Comm) -> FitResult:
     start = time.perf_counter()
     fitted, material = scene.fit.parameters.fitted, scene.material
     fixed = {n: getattr(material, n) for n in ("youngs_modulus_Pa", "beta", "relaxation_time_s")
@@ -476,10 +509,11 @@ def _fit_elastic(scene, data, solves, fitted, fixed, initial, target):
     model = ElasticModel(scene, data, solves, fitted["youngs_modulus_Pa"].bounds)
     bounds = fitted["youngs_modulus_Pa"].bounds
     if model.lowest_E > bounds[0]:  # the continuation did not reach the largest dp / lower bound
-        log.info("the model exists for E >= %.4g Pa only: the lower bound moves there", model.lowest_E)
+        log.info("the search for youngs_modulus_Pa stays above %.4g Pa, the lowest E the continuation covers "
+                 "(its lower bound is %.4g Pa)", model.lowest_E, bounds[0])
         fitted = {"youngs_modulus_Pa": FitParameter.model_construct(initial=initial["youngs_modulus_Pa"],
                                                                      bounds=[model.lowest_E, bounds[1]])}
-    outcome = least_squares_pass(model, target, fitted, fixed, initial, scene.fit)
+    outcome = least_squares_pass(model, target, fitted, fixed, initial, scene.fit, scene.pipette.inner_radius_um)
     return outcome, model, _check_elastic(scene, data, solves, model, outcome), 1
 
 
@@ -510,7 +544,7 @@ def _fit_creep(scene, data, solves, fitted, fixed, initial, target):
     while True:
         passes += 1
         model = CreepModel(scene, data, solves, anchor, lowest, scene.fit.derivative_step, bounds, cache)
-        outcome = least_squares_pass(model, target, fitted, fixed, start, scene.fit)
+        outcome = least_squares_pass(model, target, fitted, fixed, start, scene.fit, scene.pipette.inner_radius_um)
         check = _check_creep(scene, data, solves, model, outcome, cache, lowest, bounds)
         if not lam_fitted or check["accepted"] or passes == MAX_PASSES:
             return outcome, model, check, passes
@@ -540,6 +574,11 @@ def _check_creep(scene, data, solves, model, outcome, cache, lowest, bounds) -> 
 
 
 # -- the classic half-space estimates (S1), (S2) ----------------------------------------------
+def creep_step_Pa(scene: Scene) -> float:
+    """dp of (S1): the first ramp's change of suction from the tare, from which L is measured."""
+    return scene.loading.protocol[0].ramp_to_Pa - scene.loading.tare_pressure_Pa
+
+
 def classic_estimates(scene: Scene, data: Measured) -> dict:
     from aspiration.half_space import WALL_FACTOR
 
@@ -550,7 +589,7 @@ def classic_estimates(scene: Scene, data: Measured) -> dict:
         slope = float(dp @ L / (dp @ dp))
         E = 3 * WALL_FACTOR / (2 * math.pi * slope)
         return {"theret": {"what": "(S2) through the origin, dp counted from the tare", "youngs_modulus_Pa": E}}
-    step = scene.loading.protocol[0].ramp_to_Pa
+    step = creep_step_Pa(scene)
     classic = {"theret": {"what": "(S2) at the last length, dp the step above the tare",
                           "youngs_modulus_Pa": 3 * WALL_FACTOR * step / (2 * math.pi * L[-1]) if L[-1] > 0 else None}}
     if len(L) > 3:  # three parameters and a scatter
@@ -590,7 +629,7 @@ def classic_curve(classic: dict, scene: Scene, data: Measured, x: np.ndarray) ->
     sato = classic.get("sato")
     if sato is None:
         return np.full_like(x, np.nan, dtype=float)
-    return sato_length_over_Rp(x, scene.loading.protocol[0].ramp_to_Pa, sato["k1_Pa"], sato["k2_Pa"], sato["tau_s"])
+    return sato_length_over_Rp(x, creep_step_Pa(scene), sato["k1_Pa"], sato["k2_Pa"], sato["tau_s"])
 
 
 # -- outputs ----------------------------------------------------------------------------------
@@ -602,7 +641,7 @@ def summary(result: FitResult, classic: dict) -> dict:
     r_um = fit.residuals * Rp
     return {
         "status": result.status,
-        "message": fit.message,
+        "message": result.limit or fit.message,
         "model": result.scene.material.model,
         "data": {"path": result.data.source, "kind": result.data.kind, "points": len(r_um)},
         "parameters": {n: {"value": fit.values[n], "stderr": fit.stderr[n], "initial": p.initial,
@@ -616,6 +655,7 @@ def summary(result: FitResult, classic: dict) -> dict:
                      "degrees_of_freedom": len(r_um) - len(fitted)},
         "classic": classic,
         "check": result.check,
+        "warnings": result.warnings,
         "cost": {"passes": result.passes, "evaluations": fit.evaluations, "solves": result.solves,
                  "solve_s": result.solve_seconds, "wall_time_s": result.wall_seconds},
         "inputs": result.scene.model_dump(mode="json"),
@@ -681,12 +721,12 @@ def _plot(path: Path, result: FitResult, classic: dict) -> None:
     half_space = "(S1) Sato" if data.kind == "creep" else "(S2) Theret"
     top.plot(grid, classic_curve(classic, result.scene, data, grid) * Rp, "--", color="C1",
              label=f"half space {half_space}, " + _classic_label(classic, data))
-    top.set_ylabel("aspiration length L (um)")
+    top.set_ylabel("aspiration length L (µm)")
     top.legend(fontsize=8, loc="lower right")
     top.set_title(f"{Path(data.source).name}: {result.status}", fontsize=10)
     bottom.axhline(0.0, color="0.6", lw=0.8)
     bottom.plot(data.x, result.fit.residuals * Rp, ".", ms=3, color="C0")
-    bottom.set_ylabel("fit - data (um)")
+    bottom.set_ylabel("fit − data (µm)")
     bottom.set_xlabel("time (s)" if data.kind == "creep" else "suction dp (Pa)")
     fig.savefig(path, dpi=130)
     plt.close(fig)
@@ -719,9 +759,11 @@ def main(args: argparse.Namespace) -> int:
     from aspiration.driver import StopOnSignals
 
     comm = MPI.COMM_WORLD
+    from aspiration.outputs import OutputError
+
     try:
         scene, data, out = _inputs(args)
-    except (ConfigError, DataError) as exc:
+    except (ConfigError, DataError, OutputError) as exc:
         return report_error(str(exc), EXIT_BAD_INPUT)
     try:
         with StopOnSignals():
@@ -733,11 +775,13 @@ def main(args: argparse.Namespace) -> int:
     classic = classic_estimates(scene, data)
     write_outputs(out, result, classic, comm)
     _report(result, classic, out)
-    return EXIT_OK if result.fit.converged else report_error(
-        f"the fit did not converge: {result.fit.message} (fit.json has where it stopped)", EXIT_FAILED)
+    return EXIT_OK if result.limit is None else report_error(
+        f"the fit is not a free minimum: {result.limit} (fit.json has where it stopped)", EXIT_FAILED)
 
 
 def _inputs(args: argparse.Namespace) -> tuple[Scene, Measured, Path]:
+    from aspiration.outputs import make_directory
+
     scene = load_scene(args.config)
     if scene.fit is None:
         raise ConfigError(f"{args.config}: no fit: section (fit.data and fit.parameters; see docs/fitting.md)")
@@ -746,6 +790,7 @@ def _inputs(args: argparse.Namespace) -> tuple[Scene, Measured, Path]:
     out = args.out or Path(scene.output.directory)
     if not getattr(args, "force", False) and any((out / name).exists() for name in RESULT_FILES):
         raise ConfigError(f"{out} already holds a fit: choose another --out (or output.directory), or pass --force")
+    make_directory(out, MPI.COMM_WORLD)  # before the solves, not after them
     return scene, data, out
 
 

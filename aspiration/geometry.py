@@ -13,7 +13,7 @@ import dolfinx
 
 from aspiration.config import Scene
 from aspiration.scales import Scales
-from meshes import CellMesh, CellPlacement, Tags, cell_in_pipette
+from meshes import CellMesh, CellPlacement, PipetteWall, Tags, cell_in_pipette
 
 # Facet integrals see the sharp contact onset: they are cheap (1D), so integrate them finely.
 SURFACE_QUADRATURE_DEGREE = 6
@@ -24,10 +24,8 @@ class Geometry:
     """Nondimensional geometry (units of Rp) with the measures every form uses."""
 
     cell_mesh: CellMesh
-    corner_radius: float
-    outer_radius: float
+    wall: PipetteWall
     quadrature_degree: int
-    outer_corner_radius: float | None = None  # None: the sharp outer corner of spec §2
 
     @property
     def mesh(self) -> dolfinx.mesh.Mesh:
@@ -43,7 +41,8 @@ class Geometry:
 
     @property
     def fillet_centre(self) -> tuple[float, float]:
-        return (1.0 + self.corner_radius, self.corner_radius)
+        """The centre of the mouth rounding: the seal's angles are measured around it."""
+        return self.wall.mouth.centre
 
     @cached_property
     def dx(self) -> ufl.Measure:
@@ -68,23 +67,29 @@ class Geometry:
         return self.mesh.topology.index_map(self.mesh.topology.dim).size_global
 
 
+def pipette_wall(scene: Scene) -> PipetteWall:
+    """The scene's pipette wall in units of Rp."""
+    scales, p = Scales.of(scene), scene.pipette
+    return PipetteWall(1.0 + scales.length(p.wall_um), scales.length(p.corner_um), scales.length(p.outer_corner_um),
+                       p.fillet_exponent)
+
+
 def build_geometry(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Geometry:
     scales = Scales.of(scene)
     m = scene.mesh
     tongue = m.tongue_size_over_Rp if m.tongue_size_over_Rp is not None else 2 * m.mouth_size_over_Rp
-    corner = scales.length(scene.pipette.corner_um)
+    wall = pipette_wall(scene)
     cell_mesh = cell_in_pipette(
         scales.length(scene.cell.diameter_um / 2),
-        corner,
-        mouth_size=m.scaled(m.mouth_size_over_Rp),
+        wall,
+        mouth_size=min(m.scaled(m.mouth_size_over_Rp), wall.mouth.size),  # no element wider than the lip's rounding
         tongue_size=m.scaled(tongue),
         bulk_size=m.scaled(m.bulk_size_over_Rp),
         mouth_band=m.mouth_band_over_Rp,
         contact_margin=m.contact_margin_over_Rp,
+        surface_size=None if m.surface_size_over_Rp is None else m.scaled(m.surface_size_over_Rp),
+        surface_depth=m.surface_depth_over_Rp,
         element=m.element,
         comm=comm,
     )
-    outer = 1.0 + scales.length(scene.pipette.wall_um)
-    outer_corner = scene.pipette.outer_corner_radius_um
-    return Geometry(cell_mesh, corner, outer, m.quadrature_degree,
-                    None if outer_corner is None else scales.length(outer_corner))
+    return Geometry(cell_mesh, wall, m.quadrature_degree)

@@ -22,3 +22,49 @@ def configure(level: int = logging.INFO, all_ranks: bool = False) -> None:
     handler.setFormatter(logging.Formatter(prefix + "%(message)s"))
     logger.addHandler(handler)
     logger.setLevel(level)
+
+
+class WarningTally(logging.Handler):
+    """`with WarningTally() as tally:` counts the distinct warnings the "aspiration" logger emits
+    inside the block, also under -q (the console still shows only what its level lets through),
+    so that summaries can count them and the end of a run can repeat them."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.counts: dict[str, int] = {}
+
+    def emit(self, record: logging.LogRecord) -> None:
+        message = record.getMessage()
+        self.counts[message] = self.counts.get(message, 0) + 1
+
+    def __enter__(self) -> WarningTally:
+        logger = logging.getLogger("aspiration")
+        self._level = logger.level
+        self._handler_levels = {h: h.level for h in logger.handlers}
+        if logger.level <= logging.CRITICAL:  # a silenced rank (above CRITICAL) writes no summary
+            # warnings reach this handler; the others keep showing only what the logger's level showed
+            for handler in logger.handlers:
+                handler.setLevel(max(handler.level, logger.level))
+            logger.setLevel(min(logger.level or logging.WARNING, logging.WARNING))
+        logger.addHandler(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        logger = logging.getLogger("aspiration")
+        logger.removeHandler(self)
+        for handler, level in self._handler_levels.items():
+            handler.setLevel(level)
+        logger.setLevel(self._level)
+
+    def as_list(self) -> list[dict]:
+        return [{"message": message, "count": count} for message, count in self.counts.items()]
+
+    def repeat(self, what: str) -> None:
+        """The warnings once more, at the end, where they are not lost among progress lines."""
+        if not self.counts:
+            return
+        total = sum(self.counts.values())
+        log = logging.getLogger("aspiration")
+        log.warning("%d warning%s during %s (counted in its summary):", total, "s"[total == 1:], what)
+        for message, count in self.counts.items():
+            log.warning("  %s%s", message, f" ({count} times)" if count > 1 else "")

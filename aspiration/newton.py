@@ -1,7 +1,21 @@
-"""PETSc SNES Newton around a dolfinx NonlinearProblem, with the checks dolfinx leaves to us.
+"""Damped Newton for one compiled residual, with MUMPS LU and the checks dolfinx leaves to us.
 
-dolfinx's `NonlinearProblem.solve` does not raise on failure and leaves the failed iterate in
-the solution: `NewtonSolver.solve` reports the outcome and restores the starting state.
+Each iteration assembles the residual and its exact (semismooth where the contact law has a
+kink) Jacobian, factorises it and steps. The step is damped, not the state rejected, when the
+full step is not admissible:
+- an iterate whose residual is not finite (an element turned inside out: J <= 0 makes the
+  neo-Hookean stress NaN) is halved back toward the last iterate;
+- an iterate whose residual grew more than `RESIDUAL_GROWTH` times is halved too, down to
+  `MIN_DAMPING`, below which the damped step is taken anyway (contact active sets can need a
+  step through a worse residual, and a line search that insists on descent stalls there).
+A solve that cannot go on (factorisation failed, no admissible damping, the iteration limit)
+restores the starting state and says why; `NewtonReport.trace` has every iterate's residual and
+damping for the -v log.
+
+Dirichlet conditions: while the state violates one (a displacement-controlled solve starts
+off its new boundary values), the residual is lifted, so that the first step moves the whole
+body and not just the constrained layer. Once they hold (every continuation step of a scene
+with the homogeneous axis condition) the lifting adds zero and is skipped.
 """
 
 from __future__ import annotations
@@ -10,15 +24,23 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import ufl
+from mpi4py import MPI
 
 import dolfinx_solver  # noqa: F401
 from dolfinx import fem
-from dolfinx.fem.petsc import NonlinearProblem
+from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
 from aspiration.config import NewtonSettings
 
-_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
+# PETSc log events around our own assembly (make bench reads them with PCSetUp and KSPSolve)
+RESIDUAL_EVENT, JACOBIAN_EVENT = PETSc.Log.Event("NewtonResidual"), PETSc.Log.Event("NewtonJacobian")
+
+RESIDUAL_GROWTH = 2.0  # a trial iterate may raise the residual norm by at most this factor...
+MIN_DAMPING = 1.0 / 16  # ...unless the step is already damped this far
+MAX_HALVINGS = 10  # below 2^-10 of the Newton step there is nothing left to try
+CYCLE_TOLERANCE = 1e-2  # |r_k - r_(k-2)| below this fraction of r_k: Newton is cycling
 
 
 @dataclass(frozen=True)
@@ -28,12 +50,12 @@ class NewtonReport:
     reason: str
     residual_norms: tuple[float, ...]
     seconds: float
+    damping: tuple[float, ...] = ()  # the step length taken at each iteration
 
-    @property
-    def contraction(self) -> tuple[float, ...]:
-        """r_{k+1} / r_k^2: bounded near the solution when convergence is quadratic."""
-        r = self.residual_norms
-        return tuple(r[k + 1] / r[k] ** 2 for k in range(len(r) - 1) if r[k] > 0)
+    def trace(self) -> str:
+        """One line per iterate: residual norm and the damping that led to it."""
+        steps = (1.0, *self.damping)
+        return "; ".join(f"{k}: {r:.3e} (x{a:g})" for k, (r, a) in enumerate(zip(self.residual_norms, steps)))
 
 
 @dataclass
@@ -45,63 +67,116 @@ class SolverStats:
     reports: list[NewtonReport] = field(default_factory=list, repr=False)
 
 
-def petsc_options(settings: NewtonSettings, linear_solver: str) -> dict:
-    return {
-        "snes_type": "newtonls",
-        "snes_linesearch_type": settings.line_search,
-        "snes_rtol": settings.rtol,
-        "snes_atol": settings.atol,
-        "snes_stol": 0.0,  # converge on the residual, never on a small step
-        "snes_max_it": settings.max_iterations,
-        "snes_divergence_tolerance": 1e8,
-        "ksp_type": "preonly",
-        "pc_type": "lu",
-        "pc_factor_mat_solver_type": linear_solver,
-        "ksp_error_if_not_converged": False,
-        # MUMPS's automatic scaling costs 8% of a run here and changes nothing: the system is
-        # nondimensional (lengths by Rp, stresses by G)
-        **({"mat_mumps_icntl_8": 0} if linear_solver == "mumps" else {}),
-    }
-
-
 class NewtonSolver:
-    """One compiled residual/Jacobian pair and its SNES, built once and reused every step."""
+    """One compiled residual/Jacobian pair, its matrix and LU solver, built once and reused."""
 
     def __init__(self, residual, w: fem.Function, bcs, *, prefix: str, settings: NewtonSettings,
                  linear_solver: str = "mumps", jit_options: dict | None = None):
-        self.w = w
-        self.problem = NonlinearProblem(
-            residual, w, bcs=bcs, petsc_options_prefix=prefix,
-            petsc_options=petsc_options(settings, linear_solver), jit_options=jit_options,
-            form_compiler_options={"scalar_type": PETSc.ScalarType},
-        )
+        self.w, self.bcs, self.settings = w, list(bcs), settings
+        options = {"scalar_type": PETSc.ScalarType}
+        self.residual_form = fem.form(residual, form_compiler_options=options, jit_options=jit_options)
+        jacobian = ufl.derivative(residual, w, ufl.TrialFunction(w.function_space))
+        self.jacobian_form = fem.form(jacobian, form_compiler_options=options, jit_options=jit_options)
+        self.A = fem_petsc.create_matrix(self.jacobian_form)
+        self.b = fem_petsc.create_vector(w.function_space)
+        self.dx = self.A.createVecRight()
+        self.ksp = _lu_solver(self.A, prefix, linear_solver)
         self.stats = SolverStats()
 
-    @property
-    def snes(self) -> PETSc.SNES:
-        return self.problem.solver
+    def residual_norm(self) -> float:
+        """Assemble the residual at the current state into b; its 2-norm (NaN if not finite)."""
+        b, x = self.b, self.w.x.petsc_vec
+        RESIDUAL_EVENT.begin()
+        with b.localForm() as local:
+            local.set(0.0)
+        fem_petsc.assemble_vector(b, self.residual_form)
+        if self._violates_bcs():
+            fem_petsc.apply_lifting(b, [self.jacobian_form], bcs=[self.bcs], x0=[x], alpha=-1.0)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(b, self.bcs, x0=x, alpha=-1.0)
+        RESIDUAL_EVENT.end()
+        norm = b.norm()
+        return norm if np.isfinite(norm) else float("nan")
+
+    def _violates_bcs(self) -> bool:
+        if not self.bcs:
+            return False
+        gap = np.zeros_like(self.w.x.array)
+        for bc in self.bcs:
+            bc.set(gap, x0=self.w.x.array)
+        return self.w.function_space.mesh.comm.allreduce(bool(np.any(gap != 0.0)), op=MPI.LOR)
+
+    def _factorise(self) -> bool:
+        JACOBIAN_EVENT.begin()
+        self.A.zeroEntries()
+        fem_petsc.assemble_matrix(self.A, self.jacobian_form, bcs=self.bcs, diag=1.0)
+        self.A.assemble()
+        JACOBIAN_EVENT.end()
+        self.ksp.setOperators(self.A)
+        try:
+            self.ksp.setUp()
+        except PETSc.Error:
+            return False
+        return self.ksp.getPC().getFailedReason() == 0
 
     def solve(self) -> NewtonReport:
-        start = self.w.x.array.copy()
-        snes = self.snes
-        snes.setConvergenceHistory(reset=True)
         t0 = time.perf_counter()
-        self.problem.solve()
-        seconds = time.perf_counter() - t0
-        reason = snes.getConvergedReason()
-        history = snes.getConvergenceHistory()[0]
-        report = NewtonReport(
-            converged=reason > 0 and bool(np.all(np.isfinite(self.w.x.array))),
-            iterations=snes.getIterationNumber(),
-            reason=_REASONS.get(reason, str(reason)),
-            residual_norms=tuple(float(r) for r in history),
-            seconds=seconds,
-        )
+        w = self.w
+        start = w.x.array.copy()
+        report = self._iterate(time.perf_counter() - t0)
         if not report.converged:
-            self.w.x.array[:] = start
-            self.w.x.scatter_forward()
+            w.x.array[:] = start
+            w.x.scatter_forward()
+        report = NewtonReport(report.converged, report.iterations, report.reason, report.residual_norms,
+                              time.perf_counter() - t0, report.damping)
         self._record(report)
         return report
+
+    def _iterate(self, seconds: float) -> NewtonReport:
+        s, w = self.settings, self.w
+        norms = [self.residual_norm()]
+        damping: list[float] = []
+
+        def stop(converged: bool, reason: str) -> NewtonReport:
+            return NewtonReport(converged, len(damping), reason, tuple(norms), seconds, tuple(damping))
+
+        if not np.isfinite(norms[0]):
+            return stop(False, "the starting state has a non-finite residual")
+        tolerance = max(s.rtol * norms[0], s.atol)
+        while True:
+            if norms[-1] <= tolerance and (damping or norms[0] <= s.atol):
+                return stop(True, "residual below tolerance")
+            if len(damping) == s.max_iterations:
+                return stop(False, f"no convergence in {s.max_iterations} iterations")
+            if not self._factorise():
+                return stop(False, "the Jacobian could not be factorised")
+            self.ksp.solve(self.b, self.dx)
+            # a 2-cycle (the residual back where it was two iterations ago: an active set or a
+            # fade flipping) is broken by starting this step at half length
+            cycling = len(norms) >= 3 and abs(norms[-1] - norms[-3]) <= CYCLE_TOLERANCE * norms[-1]
+            step = self._damped_step(norms[-1], 0.5 if cycling else 1.0)
+            if step is None:
+                return stop(False, "no damped step keeps the residual finite")
+            norms.append(step[1])
+            damping.append(step[0])
+
+    def _damped_step(self, norm: float, alpha: float = 1.0) -> tuple[float, float] | None:
+        """Step w -= alpha dx with the largest admissible alpha from the one given; returns
+        (alpha, new norm)."""
+        w = self.w
+        before = w.x.array.copy()
+        owned = w.x.index_map.size_local * w.x.block_size
+        correction = self.dx.array_r[:owned]
+        for _ in range(MAX_HALVINGS + 1):
+            w.x.array[:owned] = before[:owned] - alpha * correction
+            w.x.scatter_forward()
+            trial = self.residual_norm()
+            if np.isfinite(trial) and (trial <= RESIDUAL_GROWTH * norm or alpha <= MIN_DAMPING):
+                return alpha, trial
+            alpha *= 0.5
+        w.x.array[:] = before
+        w.x.scatter_forward()
+        return None
 
     def reject(self) -> None:
         """Count the last solve as failed: it converged to a state the caller cannot accept."""
@@ -114,3 +189,20 @@ class NewtonSolver:
         s.iterations += report.iterations
         s.seconds += report.seconds
         s.reports.append(report)
+
+
+def _lu_solver(A: PETSc.Mat, prefix: str, linear_solver: str) -> PETSc.KSP:
+    ksp = PETSc.KSP().create(A.comm)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setType("preonly")
+    ksp.setOperators(A)
+    pc = ksp.getPC()
+    pc.setType("lu")
+    pc.setFactorSolverType(linear_solver)
+    ksp.setFromOptions()
+    if linear_solver == "mumps":
+        # MUMPS's automatic scaling costs 8% of a run and changes nothing: the system is nondimensional
+        pc.setFactorSetUpSolverType()
+        pc.getFactorMatrix().setMumpsIcntl(8, 0)
+    ksp.setErrorIfNotConverged(False)
+    return ksp

@@ -1,10 +1,8 @@
 """The pipette wall outline in micrometres, for viewing next to fields.xdmf.
 
-The wall is the profile of forms/contact.py's PipetteProfile scaled by Rp: in the r-z plane it
-occupies Rp <= r <= Ro = Rp + wall, z >= 0, with the inner mouth edge rounded by a fillet of
-radius rf centred at (Rp + rf, rf), and the outer edge by an outer fillet of radius ro centred at
-(Ro - ro, ro) when pipette.outer_corner_radius_um is set (else sharp). The cell is in z < 0
-(its tip is aspirated into z > 0).
+The wall is meshes.pipette's PipetteWall (the profile forms.contact's gap describes) scaled by
+Rp: in the r-z plane it occupies Rp <= r <= Ro = Rp + wall, z >= 0, both edges of its end
+rounded. The cell is in z < 0 (its tip is aspirated into z > 0).
 The outline is cut off at a height of HEIGHT_OVER_RP Rp above the mouth.
 
 pipette.csv: columns r_um,z_um, a closed polygon (the first point repeated at the end).
@@ -15,44 +13,25 @@ coordinates as the mesh in fields.xdmf (r first, z second, um), so ParaView over
 from __future__ import annotations
 
 import logging
-import math
 from pathlib import Path
 
 from aspiration.config import Pipette, Scene
+from meshes.pipette import PipetteWall
 
 log = logging.getLogger("aspiration")
 
 HEIGHT_OVER_RP = 4.0
-FILLET_SEGMENTS = 32
+FILLET_SEGMENTS = 32  # points per rounding
 
 
 def pipette_outline(pipette: Pipette, height_over_Rp: float = HEIGHT_OVER_RP) -> list[tuple[float, float]]:
-    """The wall outline (r_um, z_um) of the pipette, cut off height_over_Rp Rp above the mouth."""
-    p = pipette
-    return wall_outline(p.inner_radius_um, p.wall_um, p.corner_um, p.outer_corner_radius_um,
-                        height_over_Rp * p.inner_radius_um)
-
-
-def wall_outline(rp: float, wall: float, rf: float, outer_rf: float | None, height: float) -> list[tuple[float, float]]:
-    """The wall outline in order: down the bore from the top, around the mouth fillet, out along
-    the end face, around the outer fillet (or the sharp outer corner when outer_rf is None), up
-    the outer wall; the closing edge across the top is implied. Any length unit."""
-    ro = rp + wall
-    # the mouth fillet from (Rp, rf) (angle pi, tangent to the bore) to (Rp + rf, 0) (3 pi/2)
-    points = [(rp, height), *_arc((rp + rf, rf), rf, math.pi, (rp, rf), (rp + rf, 0.0))]
-    if outer_rf is None:
-        points.append((ro, 0.0))
-    else:  # from (Ro - ro, 0) (3 pi/2, tangent to the end face) to (Ro, ro) (2 pi, tangent to the outside)
-        arc = _arc((ro - outer_rf, outer_rf), outer_rf, 1.5 * math.pi, (ro - outer_rf, 0.0), (ro, outer_rf))
-        points += arc[1:] if arc[0] == points[-1] else arc  # rf + ro = wall: the fillets meet, no flat face
-    return [*points, (ro, height)]
-
-
-def _arc(centre, radius, start_angle, first, last) -> list[tuple[float, float]]:
-    """A quarter circle counter-clockwise from start_angle, with its end points given exactly
-    (cos/sin round-off would put them off the straight edges they join)."""
-    angles = [start_angle + 0.5 * math.pi * k / FILLET_SEGMENTS for k in range(1, FILLET_SEGMENTS)]
-    return [first, *((centre[0] + radius * math.cos(a), centre[1] + radius * math.sin(a)) for a in angles), last]
+    """The wall outline (r_um, z_um) of the pipette, cut off height_over_Rp Rp above the mouth: down
+    the bore, around the mouth rounding, along the end face, around the outer rounding, up the
+    outside (the closing edge across the top is implied)."""
+    rp = pipette.inner_radius_um
+    wall = PipetteWall(1.0 + pipette.wall_um / rp, pipette.corner_um / rp, pipette.outer_corner_um / rp,
+                       pipette.fillet_exponent)
+    return [(float(r) * rp, float(z) * rp) for r, z in wall.outline(height_over_Rp, FILLET_SEGMENTS)]
 
 
 def write_pipette_outline(out_dir: Path, scene: Scene, comm) -> None:

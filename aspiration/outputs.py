@@ -6,7 +6,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import platform
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,13 +17,40 @@ from mpi4py import MPI
 import dolfinx_solver  # noqa: F401
 import dolfinx
 from dolfinx import fem
-from dolfinx.io import XDMFFile
+from dolfinx.io import VTKFile, XDMFFile
 
 CSV_COLUMNS = (
     "step", "time_s", "pressure_Pa", "length_um", "length_over_Rp", "newton_iterations",
     "requested", "penetration_over_Rp", "seal_radius_um", "volume_change", "max_stretch",
     "fluid_outflow_um3_per_s", "fluid_expelled_um3",
 )
+
+
+class OutputError(RuntimeError):
+    """An output directory that cannot be created or written; str() is one line."""
+
+
+def directory_problem(path: Path) -> str | None:
+    """Create `path` with its parents; None if it is there now, else the one line that says
+    why not (a file stands there or on the way, or the place is not writable)."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        return f"{path}: a file stands there (or on the way there): choose another output directory"
+    except OSError as exc:
+        return f"{path}: cannot create the output directory ({exc.strerror or exc})"
+    if not os.access(path, os.W_OK | os.X_OK):
+        return f"{path}: the output directory is not writable"
+    return None
+
+
+def make_directory(path: Path, comm: MPI.Comm) -> None:
+    """directory_problem on rank 0; every rank raises the same OutputError (none waits for a
+    rank that gave up)."""
+    problem = directory_problem(path) if comm.rank == 0 else None
+    problem = comm.bcast(problem, root=0)
+    if problem is not None:
+        raise OutputError(problem)
 
 
 class CsvLog:
@@ -68,28 +97,44 @@ class OutputField:
 
 
 class FieldLog:
-    """fields.xdmf: the quadratic mesh once (in um, like the displacement, so that ParaView's
-    Warp By Vector needs no scale factor), then every field at every written state."""
+    """fields.xdmf and fields.pvd, state by state. The mesh is in um, like the displacement, so
+    that ParaView's Warp By Vector needs no scale factor. fields.xdmf holds the quadratic mesh
+    once and one collection per field (the files `aspirate plot` reads); fields.pvd holds, at
+    every state, one dataset with every field on the P2 nodes (what ParaView opens in one go:
+    one block carrying all arrays)."""
 
     def __init__(self, path: Path, mesh: dolfinx.mesh.Mesh, fields: list[OutputField], length_um: float):
         self._xdmf = XDMFFile(mesh.comm, str(path), "w")
-        x = mesh.geometry.x
-        nondimensional = x.copy()
-        x *= length_um
-        try:
+        self._vtk = VTKFile(mesh.comm, str(path.with_suffix(".pvd")), "w")
+        self._geometry, self._length_um = mesh.geometry, length_um
+        self.written: list[float] = []  # the times written, in order
+        with self._in_um():
             self._xdmf.write_mesh(mesh)
-        finally:
-            x[:] = nondimensional  # exactly the solver's geometry again
         self._fields = fields
+
+    @contextmanager
+    def _in_um(self):
+        """The mesh coordinates in um for a writer, exactly the solver's geometry again after."""
+        x = self._geometry.x
+        nondimensional = x.copy()
+        x *= self._length_um
+        try:
+            yield
+        finally:
+            x[:] = nondimensional
 
     def write(self, t: float) -> None:
         for f in self._fields:
             f.refresh()
             self._xdmf.write_function(f.function, t)
+        with self._in_um():  # VTK writes the nodes with every state
+            self._vtk.write_function([f.function for f in self._fields], t)
         self._xdmf.flush()  # a killed run keeps every written state
+        self.written.append(t)
 
     def close(self) -> None:
         self._xdmf.close()
+        self._vtk.close()
 
 
 def versions() -> dict:
@@ -107,8 +152,22 @@ def versions() -> dict:
     }
 
 
+OUTPUT_DIGITS = 12  # significant digits of the numbers written: 372, not 371.99999999999994
+
+
+def rounded(value):
+    """value with every float in it rounded to OUTPUT_DIGITS significant digits."""
+    if isinstance(value, float) and math.isfinite(value):
+        return float(f"{value:.{OUTPUT_DIGITS}g}")
+    if isinstance(value, dict):
+        return {k: rounded(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [rounded(v) for v in value]
+    return value
+
+
 def write_json(path: Path, data: dict, comm: MPI.Comm) -> None:
     if comm.rank == 0:
         tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
+        tmp.write_text(json.dumps(rounded(data), indent=2, default=str) + "\n")
         tmp.replace(path)

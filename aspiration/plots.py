@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import csv
+import io
+import math
 import json
 import logging
 import xml.etree.ElementTree as ET
@@ -16,9 +18,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from aspiration.config import Pipette  # noqa: E402
+from aspiration.config import ConfigError, Pipette, parse_scene, read_text  # noqa: E402
 from aspiration.outline import pipette_outline  # noqa: E402
-from aspiration.half_space import AVERAGE_CELL, sato_length_over_Rp, theret_length_over_Rp  # noqa: E402
+from aspiration.half_space import (  # noqa: E402
+    WALL_FACTOR,
+    sato_history_length_over_Rp,
+    standard_linear_solid,
+    theret_length_over_Rp,
+)
 
 log = logging.getLogger("aspiration")
 
@@ -27,60 +34,138 @@ class ResultsError(ValueError):
     """A results directory that cannot be plotted; str() is one line."""
 
 
+MAX_RESULTS_BYTES = 256 << 20  # 5000 states of aspiration.csv are about 1 MB
+PLOTTED_COLUMNS = ("time_s", "pressure_Pa", "length_um", "length_over_Rp", "requested")
+
+
 def read_results(directory: Path) -> tuple[dict[str, np.ndarray], dict]:
+    """aspiration.csv as float columns and summary.json as a mapping ({} if absent), or a
+    one-line ResultsError for anything that is not what a run writes."""
     csv_path, summary_path = directory / "aspiration.csv", directory / "summary.json"
+    if directory.exists() and not directory.is_dir():
+        raise ResultsError(f"{directory}: is a file, not a results directory")
     if not csv_path.exists():
         raise ResultsError(f"{directory}: no aspiration.csv here (is it a results directory?)")
-    rows = list(csv.DictReader(csv_path.open()))
+    text = read_text(csv_path, MAX_RESULTS_BYTES, ResultsError)
+    try:
+        rows = list(csv.DictReader(io.StringIO(text)))
+    except csv.Error as exc:
+        raise ResultsError(f"{csv_path}: not an aspiration.csv ({exc})") from None
     if not rows:
         raise ResultsError(f"{csv_path}: no converged state yet")
-    columns = {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in rows[0]}
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    missing = [name for name in PLOTTED_COLUMNS if name not in rows[0]]
+    if missing:
+        raise ResultsError(f"{csv_path}: not an aspiration.csv (no column {', '.join(missing)})")
+    try:
+        columns = {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in PLOTTED_COLUMNS}
+    except (ValueError, TypeError) as exc:  # a short row gives None
+        raise ResultsError(f"{csv_path}: not an aspiration.csv ({exc})") from None
+    summary = {}
+    if summary_path.exists():
+        try:
+            summary = json.loads(read_text(summary_path, MAX_RESULTS_BYTES, ResultsError))
+        except ValueError as exc:
+            raise ResultsError(f"{summary_path}: not JSON ({exc})") from None
+        _check_summary(summary, summary_path)
     return columns, summary
 
 
-def plot_length(directory: Path, out: Path | None = None) -> Path:
-    """length.png: the computed L/Rp, with Sato (S1) for protocols (the average cell of spec §1
-    at the first hold's suction) or Theret (S2) for equilibria (at the scene's E)."""
-    columns, summary = read_results(directory)
-    inputs = summary.get("inputs", {})
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
-    if np.all(np.isnan(columns["time_s"])):
-        p, L = columns["pressure_Pa"], columns["length_over_Rp"]
-        ax.plot(p, L, "o-", ms=3, label="finite elements")
-        E = inputs.get("material", {}).get("youngs_modulus_Pa")
-        if E:
-            ax.plot(p, theret_length_over_Rp(p - p[0], E), "--", label=f"half space (S2), E = {E:g} Pa")
-        ax.set_xlabel("suction dp (Pa)")
-    else:
-        t, L = columns["time_s"], columns["length_over_Rp"]
-        ax.plot(t, L, "-", label="finite elements")
-        step, start, hold = _first_hold(inputs)
-        if step is not None:  # (S1) describes the creep under the step, not what follows
-            ts = np.linspace(start, start + hold, 400)
-            ax.plot(ts, sato_length_over_Rp(ts - start, step, **AVERAGE_CELL), "--",
-                    label=f"Sato (S1), average cell, dp = {step:g} Pa")
-        ax.set_xlabel("time (s)")
+def _check_summary(summary, path: Path) -> None:
+    """What the plots read from summary.json: a valid scene under inputs and Rp under scales."""
+    if not isinstance(summary, dict):
+        raise ResultsError(f"{path}: not a summary.json (the top level is not a mapping)")
+    try:
+        parse_scene(summary.get("inputs"), "inputs")
+        float(summary["scales"]["Rp_um"])
+    except ConfigError as exc:
+        raise ResultsError(f"{path}: inputs are not a valid scene ({str(exc).splitlines()[0]})") from None
+    except (KeyError, TypeError, ValueError):
+        raise ResultsError(f"{path}: no scales.Rp_um: not a summary.json") from None
+
+
+def plot_length(directory: Path, out: Path | None = None, results: tuple[dict, dict] | None = None) -> Path:
+    """length.png: L/Rp against the suction (equilibria) or time (protocols), the requested
+    states as markers on the thin line of the continuation, with the half-space formulas for this
+    run's own material (docs/model.md §1): (S2) at its E; (S1) for a viscoelastic cell through
+    the whole protocol; for a biphasic cell (S2) drained and undrained, on a time axis that is
+    logarithmic past a tenth of the drainage time. `results`: read_results(directory) if the
+    caller has it already."""
+    columns, summary = results or read_results(directory)
+    scene = parse_scene(summary["inputs"], "inputs") if summary else None
+    fig, ax = plt.subplots(figsize=(7.0, 4.6), constrained_layout=True)
+    protocol = not np.all(np.isnan(columns["time_s"]))
+    x = columns["time_s"] if protocol else columns["pressure_Pa"]
+    L, requested = columns["length_over_Rp"], columns["requested"] == 1
+    ax.plot(x, L, "-", lw=0.8, color="C0", label="finite elements")
+    ax.plot(x[requested], L[requested], "o", ms=4.5, color="C0", label="requested states")
+    if scene is not None:
+        for n, (xs, Ls, style, label) in enumerate(_half_space_curves(scene, x), 1):
+            ax.plot(xs, Ls, style, lw=1.2, color=f"C{n}", label=label)
+        if scene.material.model == "biphasic":
+            linear = 0.1 * drainage_time_s(scene)
+            ax.set_xscale("symlog", linthresh=linear)
+            ax.set_xlabel(f"time (s), logarithmic past {linear:.2g} s (the drainage time is {10 * linear:.2g} s)")
+        ax.set_title(_run_title(scene, summary), fontsize=9)
+    if not scene or scene.material.model != "biphasic":
+        ax.set_xlabel("time (s)" if protocol else "suction Δp (Pa)")
     ax.set_ylabel("L / Rp")
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncols=2)  # below: the curves stay clear
     path = out or directory / "length.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 
 
-def _first_hold(inputs: dict) -> tuple[float | None, float, float]:
-    """(suction, start time, duration) of the first hold under suction, from the protocol."""
-    suction, clock = 0.0, 0.0
-    for segment in inputs.get("loading", {}).get("protocol") or []:
-        if "ramp_to_Pa" in segment:
-            suction, clock = segment["ramp_to_Pa"], clock + segment["over_s"]
-        elif suction > 0:
-            return suction, clock, segment["hold_s"]
-        else:
-            clock += segment["hold_s"]
-    return None, 0.0, 0.0
+def drainage_time_s(scene) -> float:
+    """Rp^2 / (H_A k), H_A = kappa + 4 G / 3 (docs/model.md §4)."""
+    m = scene.material
+    G = m.shear_modulus_Pa
+    aggregate = G / m.inverse_bulk_over_shear + 4 * G / 3
+    return (scene.pipette.inner_radius_um * 1e-6) ** 2 / (aggregate * m.permeability_m4_per_Ns)
+
+
+def _half_space_curves(scene, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, str, str]]:
+    """(x, L/Rp, line style, label) of the half-space formulas for this run's material, L from
+    the tare as in the run."""
+    m, loading, phi = scene.material, scene.loading, f"Φ = {WALL_FACTOR:g}"
+    tare = loading.tare_pressure_Pa
+    if loading.protocol is None:
+        p = np.linspace(tare, max(loading.pressures_Pa), 200)
+        return [(p, theret_length_over_Rp(p - tare, m.youngs_modulus_Pa), "--",
+                 f"half space (S2), {phi}, E = {m.youngs_modulus_Pa:g} Pa")]
+    times, suctions = loading.suction_history()
+    t = np.unique(np.concatenate([np.linspace(0.0, times[-1], 600), np.geomspace(1e-4, times[-1], 300), times]))
+    dp = np.interp(t, times, suctions) - tare  # a step's time shows the value after it
+    if m.model == "biphasic":
+        solid = m.shear_modulus_Pa * (1 + (m.beta or 0.0))  # the skeleton's instantaneous shear modulus
+        return [(t, theret_length_over_Rp(dp, 3 * solid), ":",
+                 f"half space (S2), {phi}, undrained: incompressible, E = 3 G = {3 * solid:.4g} Pa"),
+                (t, theret_length_over_Rp(dp, m.youngs_modulus_Pa), "--",
+                 f"half space (S2), {phi}, drained: E = {m.youngs_modulus_Pa:g} Pa of the skeleton")]
+    sls = standard_linear_solid(m.youngs_modulus_Pa, m.beta, m.relaxation_time_s)
+    return [(t, sato_history_length_over_Rp(t, times, suctions, **sls), "--",
+             f"half space (S1), {phi}, this cell: k1 = {sls['k1_Pa']:.4g} Pa, k2 = {sls['k2_Pa']:.4g} Pa, "
+             f"τ = {sls['tau_s']:.3g} s")]
+
+
+def _run_title(scene, summary: dict) -> str:
+    """The run's parameters, and how it ended if it did not complete."""
+    m, c = scene.material, scene
+    parts = [f"{m.model}: E = {m.youngs_modulus_Pa:g} Pa, ν = {m.poissons_ratio:g}"]
+    if getattr(m, "beta", None) is not None:
+        parts.append(f"β = {m.beta:g}, λ = {m.relaxation_time_s:g} s")
+    if m.model == "biphasic":
+        parts.append(f"k = {m.permeability_m4_per_Ns:.3g} m⁴/(N·s)")
+    geometry = (f"Dc = {c.cell.diameter_um:g} µm, Dp = {c.pipette.inner_diameter_um:g} µm, "
+                f"tare {c.loading.tare_pressure_Pa:g} Pa")
+    title = ", ".join(parts) + "\n" + geometry
+    status = summary.get("status", "completed")
+    if status != "completed":
+        final = summary.get("final") or {}
+        where = f"t = {final['time_s']:g} s" if "time_s" in final else f"{final.get('pressure_Pa', 0):g} Pa"
+        title += f"\nrun {status} at {where}: the curve ends there"
+    return title
 
 
 # --- cell-shape snapshots (shapes.png) ------------------------------------------------------
@@ -171,7 +256,17 @@ def read_fields(directory: Path, summary: dict) -> FieldsFile:
             raise NoFields(f"{directory}: no fields were written (the run had output.fields: false)")
         raise NoFields(f"{directory}: no fields.xdmf here")
     try:
-        domain = ET.parse(xdmf).getroot().find("Domain")
+        return _parse_fields(xdmf, summary)
+    except ResultsError:
+        raise
+    except (ValueError, TypeError, IndexError) as exc:  # numbers or shapes that no run writes
+        raise ResultsError(f"{xdmf}: not a fields file this plot reads ({exc})") from None
+
+
+def _parse_fields(xdmf: Path, summary: dict) -> FieldsFile:
+    directory = xdmf.parent
+    try:
+        domain = ET.fromstring(read_text(xdmf, MAX_RESULTS_BYTES, ResultsError)).find("Domain")
     except ET.ParseError as exc:
         raise ResultsError(f"{xdmf}: not readable XML ({exc}); is the run still writing it?") from None
     if domain is None:
@@ -247,6 +342,8 @@ class FieldChoice:
                 quantity, unit = self.name[: -len(suffix)], f" ({shown})"
                 break
         quantity = quantity.replace("_", " ").replace("cauchy", "Cauchy").replace("maxwell", "Maxwell")
+        if self.from_tare:
+            quantity += " from the tare"
         if self.component is not None:
             what = f"{quantity}, {self.component.replace('tt', 'θθ')}"
         elif self.size == 9:
@@ -256,6 +353,11 @@ class FieldChoice:
         else:
             what = quantity
         return what + unit
+
+    @property
+    def from_tare(self) -> bool:
+        """Drawn as the change from the tare, where L is measured from (the displacement)."""
+        return self.name == "displacement_um"
 
     @property
     def nonnegative(self) -> bool:
@@ -370,7 +472,27 @@ def plot_shapes(directory: Path, field: str | None = None, times: list[float] | 
                 out: Path | None = None) -> Path:
     """shapes.png: the deformed cell and the pipette wall in the r-z plane (mirrored about the
     axis) at a few states, side by side on the same axes, coloured by one field."""
-    columns, summary = read_results(directory)
+    return draw_shapes(plan_shapes(directory, field, times), out or directory / "shapes.png")
+
+
+@dataclass
+class ShapesPlan:
+    """What shapes.png shows, read and checked before anything is written."""
+
+    fields: FieldsFile
+    choice: FieldChoice
+    times: list[float]
+    columns: dict[str, np.ndarray]
+    summary: dict
+    clip: bool = False  # the colour scale stops below a few peaks (see _colour_scale)
+
+
+def plan_shapes(directory: Path, field: str | None = None, times: list[float] | None = None,
+                results: tuple[dict, dict] | None = None, clip: bool = False) -> ShapesPlan:
+    """The field and the snapshots of shapes.png: ResultsError (NoFields without fields.xdmf)
+    for a field or a time the results do not have. `results`: read_results(directory) if
+    the caller has it already."""
+    columns, summary = results or read_results(directory)
     fields = read_fields(directory, summary)
     choice = choose_field(fields, field)
     available = [t for t in fields.times if t in fields.series["displacement_um"] and t in fields.series[choice.name]]
@@ -385,26 +507,43 @@ def plot_shapes(directory: Path, field: str | None = None, times: list[float] | 
             chosen.append(m)
     else:
         chosen = default_times(available, summary.get("inputs", {}))
-    n = len(fields.nodes_um)
-    panels = []
-    for t in chosen:
-        x = fields.nodes_um + fields.values("displacement_um", t)[:, :2]
-        v = _fill_axis_nans(choice.values(fields.values(choice.name, t)), fields.cells)
-        panels.append(_Panel(np.vstack([x, x * (-1.0, 1.0)]), np.vstack([fields.cells, fields.cells + n]),
-                             np.concatenate([v, choice.mirrored(v)]), _state_title(t, columns, summary)))
+    return ShapesPlan(fields, choice, chosen, columns, summary, clip)
+
+
+def draw_shapes(plan: ShapesPlan, path: Path) -> Path:
+    fields, choice, summary = plan.fields, plan.choice, plan.summary
+    panels = shape_panels(plan)
     wall = _pipette_wall_um(summary)
-    path = out or directory / "shapes.png"
-    *clim, extend, cmap = _colour_scale(panels, fields.topology, choice)
-    _draw(panels, fields.topology, wall, _limits(panels, wall, summary), tuple(clim), extend, cmap, choice, path)
+    scale = _colour_scale(panels, fields.topology, choice, plan.clip)
+    title = _run_title(parse_scene(summary["inputs"], "inputs"), summary) if summary else ""
+    _draw(panels, fields.topology, wall, _limits(panels, wall, summary), scale, choice, title, path)
     return path
 
 
+def shape_panels(plan: ShapesPlan) -> list[_Panel]:
+    """One panel per snapshot: the deformed cell and its mirror image, with the values drawn
+    (a field drawn from the tare has the tare's values subtracted)."""
+    fields, choice, columns, summary = plan.fields, plan.choice, plan.columns, plan.summary
+    n = len(fields.nodes_um)
+    tare = fields.values(choice.name, fields.times[0]) if choice.from_tare else 0.0
+    panels = []
+    for t in plan.times:
+        x = fields.nodes_um + fields.values("displacement_um", t)[:, :2]
+        v = _fill_axis_nans(choice.values(fields.values(choice.name, t) - tare), fields.cells)
+        panels.append(_Panel(np.vstack([x, x * (-1.0, 1.0)]), np.vstack([fields.cells, fields.cells + n]),
+                             np.concatenate([v, choice.mirrored(v)]), _state_title(t, columns, summary)))
+    return panels
+
+
 def _state_title(t: float, columns: dict[str, np.ndarray], summary: dict) -> str:
-    """'tare' or the suction and L of the requested CSV row written with that snapshot."""
+    """'tare' or the suction and L of the CSV row written with that snapshot: the row at that
+    time, or for equilibria the t-th requested row (t + 0.5: the last row of a run cut short)."""
     requested = np.flatnonzero(columns["requested"] == 1)
     protocol = bool(summary.get("inputs", {}).get("loading", {}).get("protocol"))
     if protocol:
-        row = requested[np.argmin(np.abs(columns["time_s"][requested] - t))] if len(requested) else None
+        row = int(np.argmin(np.abs(columns["time_s"] - t)))
+    elif t != round(t):
+        row = len(columns["requested"]) - 1
     else:
         row = requested[round(t)] if 0 <= round(t) < len(requested) else None
     when = f"t = {t:g} s" if protocol else ""
@@ -431,14 +570,31 @@ def _limits(panels: list[_Panel], wall: np.ndarray, summary: dict) -> tuple[floa
     return -half, half, points[:, 1].min() - 0.04 * span, max(points[:, 1].max() + 0.6 * rp, 1.2 * rp)
 
 
-AREA_QUANTILE = 0.995  # the colour scale ends here (by cell area) when a few peaks lie far above it
+AREA_QUANTILE = 0.995  # --clip: the colour scale ends here (by cell area) when a few peaks lie far above it
 
 
-def _colour_scale(panels: list[_Panel], topology: str, choice: FieldChoice) -> tuple[float, float, str, str]:
-    """(low, high, colour bar `extend`, colour map), shared by all panels: a diverging map about
-    0 for a field of both signs, else a sequential one. The contact corner concentrates stress in
-    a spot of a few nodes far above the rest of the cell: the scale then stops at the magnitude
-    exceeded on only 0.5% of the drawn area, and the colour bar shows an arrow."""
+@dataclass(frozen=True)
+class ColourScale:
+    low: float
+    high: float
+    extend: str  # the colour bar's arrows: "neither" unless clipped
+    cmap: str
+    data_low: float  # the range of the values drawn, clipped or not
+    data_high: float
+
+    @property
+    def label(self) -> str:
+        text = f"range {self.data_low:.4g} to {self.data_high:.4g}"
+        return text + (f"; colours clipped to {self.low:.4g} to {self.high:.4g} (--clip)"
+                       if self.extend != "neither" else "")
+
+
+def _colour_scale(panels: list[_Panel], topology: str, choice: FieldChoice, clip: bool = False) -> ColourScale:
+    """Shared by all panels: a diverging map about 0 for a field of both signs, else a
+    sequential one, over the whole range of the values. With clip: the contact corner
+    concentrates stress in a spot of a few nodes far above the rest of the cell, and the scale
+    then stops at the magnitude exceeded on only 0.5% of the drawn area (the colour bar shows
+    an arrow and its label says so)."""
     values, weights = [], []
     for panel in panels:
         sub = panel.cells[:, np.array(SUBTRIANGLES[topology])].reshape(-1, 3)
@@ -452,9 +608,9 @@ def _colour_scale(panels: list[_Panel], topology: str, choice: FieldChoice) -> t
     finite = np.isfinite(values)
     values, weights = values[finite], weights[finite]
     if not len(values):
-        return 0.0, 1.0, "neither", "viridis"
-    lo, hi = float(values.min()), float(values.max())
-    if not choice.on_surface and weights.sum() > 0:  # a surface field has no area: its peaks are the picture
+        return ColourScale(0.0, 1.0, "neither", "viridis", math.nan, math.nan)
+    lo, hi = data_lo, data_hi = float(values.min()), float(values.max())
+    if clip and not choice.on_surface and weights.sum() > 0:  # a surface field has no area: its peaks are the picture
         order = np.argsort(np.abs(values))
         cumulative = np.cumsum(weights[order]) / weights.sum()
         cap = float(np.abs(values[order][min(np.searchsorted(cumulative, AREA_QUANTILE), len(order) - 1)]))
@@ -464,14 +620,14 @@ def _colour_scale(panels: list[_Panel], topology: str, choice: FieldChoice) -> t
         (lo > values.min(), hi < values.max()), "neither")
     if lo < 0 < hi and min(-lo, hi) > 0.05 * max(-lo, hi):
         bound = max(-lo, hi)
-        return -bound, bound, extend, "coolwarm"
+        return ColourScale(-bound, bound, extend, "coolwarm", data_lo, data_hi)
     if choice.nonnegative:
         lo = 0.0
-    return lo, (hi if hi > lo else lo + max(abs(lo), 1.0) * 1e-3), extend, "viridis"
+    return ColourScale(lo, hi if hi > lo else lo + max(abs(lo), 1.0) * 1e-3, extend, "viridis", data_lo, data_hi)
 
 
-def _draw(panels: list[_Panel], topology: str, wall: np.ndarray, limits, clim, extend: str, cmap: str,
-          choice: FieldChoice, path: Path) -> None:
+def _draw(panels: list[_Panel], topology: str, wall: np.ndarray, limits, scale: ColourScale, choice: FieldChoice,
+          title: str, path: Path) -> None:
     """The cells are pictures rendered offscreen by pyvista from the quadratic cells themselves
     (VTK subdivides them, so the curved boundary and the P2 field show as they are); where VTK
     cannot render (no EGL or OSMesa library), matplotlib draws the cells' straight sub-triangles
@@ -483,6 +639,7 @@ def _draw(panels: list[_Panel], topology: str, wall: np.ndarray, limits, clim, e
     from matplotlib.patches import Polygon
 
     r0, r1, z0, z1 = limits
+    clim, cmap = (scale.low, scale.high), scale.cmap
     panel_in = 3.4
     size = (panel_in * len(panels) + 1.2, panel_in * (z1 - z0) / (r1 - r0) + 1.0)
     fig, axes = plt.subplots(1, len(panels), figsize=size, sharex=True, sharey=True, constrained_layout=True,
@@ -520,8 +677,10 @@ def _draw(panels: list[_Panel], topology: str, wall: np.ndarray, limits, clim, e
         ax.set(xlim=(r0, r1), ylim=(z0, z1), aspect="equal", xlabel="r (µm)")
         ax.set_title(panel.title, fontsize=9)
     axes[0, 0].set_ylabel("z (µm)")
-    fig.colorbar(ScalarMappable(Normalize(*clim), cmap), ax=axes[0].tolist(), label=choice.label, shrink=0.85,
-                 extend=extend)
+    fig.colorbar(ScalarMappable(Normalize(*clim), cmap), ax=axes[0].tolist(), label=f"{choice.label}\n{scale.label}",
+                 shrink=0.85, extend=scale.extend)
+    if title:
+        fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=150)
     plt.close(fig)
 
@@ -589,3 +748,40 @@ def _pyvista_images(panels: list[_Panel], topology: str, limits, clim, cmap: str
     finally:
         plotter.close()
     return images
+
+
+# --- a sweep's curves (sweep.png) -----------------------------------------------------------
+
+def plot_sweep(scenes: list[tuple[str, Path]], path: Path) -> Path:
+    """sweep.png: L/Rp of every scene (label, results directory) on one set of axes, against
+    dp/E (the total suction over the scene's E) for equilibria or against time for protocols;
+    the requested states as markers on the thin line of the continuation. Scenes that wrote no
+    state yet are left out."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.6), constrained_layout=True)
+    kinds = set()
+    for n, (label, directory) in enumerate(scenes):
+        try:
+            columns, summary = read_results(directory)
+        except ResultsError:
+            continue
+        protocol = not np.all(np.isnan(columns["time_s"]))
+        kinds.add(protocol)
+        E = summary["inputs"]["material"]["youngs_modulus_Pa"]
+        x = columns["time_s"] if protocol else columns["pressure_Pa"] / E
+        L, requested = columns["length_over_Rp"], columns["requested"] == 1
+        status = summary.get("status", "completed")
+        colour = f"C{n % 10}"
+        ax.plot(x, L, "-", lw=0.8, color=colour)
+        ax.plot(x[requested], L[requested], "o", ms=4, color=colour,
+                label=label + ("" if status == "completed" else f" ({status})"))
+    ax.set_xlabel({True: "time (s)", False: "suction Δp / E"}.get(next(iter(kinds)), "") if len(kinds) == 1
+                  else "time (s) or suction Δp / E")
+    ax.set_ylabel("L / Rp")
+    ax.set_title(f"{len(scenes)} scenes: L/Rp {'against time' if kinds == {True} else 'against Δp/E'}",
+                 fontsize=9)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, ncols=2 if len(scenes) > 8 else 1)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,4 +1,4 @@
-"""Accuracy presets, `solver.accuracy: fast | default | reference` (issue 6).
+"""Accuracy presets, `solver.accuracy: fast | default | reference`.
 
 A preset fills in the mesh and time-tolerance keys a scene does not set itself; keys the
 scene sets win. The values are the cheapest settings that `make bench` (docs/benchmarks.md)
@@ -9,8 +9,7 @@ showed to meet each target on the examples:
 - default, 0.5%: the schema's defaults, P2/P1 triangles at mouth 0.07 Rp (on the bench's Pareto
   front; Q2/Q1 quads at 0.05 Rp are as accurate at about twice the time) and the default time
   tolerances;
-- reference, 0.05%: P2/P1 triangles, mouth 0.025 Rp (quads that fine stop early with the
-  default augmented contact, see docs/robustness.md), time tolerances 64x tighter.
+- reference, 0.05%: P2/P1 triangles, mouth 0.025 Rp, time tolerances 64x tighter.
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@
 Only what the scene needs is built. An elastic scene has the mixed u-p neo-Hookean solid,
 suction on the lumen side of the seal and penalty contact, and the cortical tension if it is on;
 the seating residual adds the axial spring. Every parameter that changes during a run (suction,
-penalty, spring, seal angle) is a Constant, so each residual compiles once per element family and
-is reused.
+spring, seal angle) and every length of the pipette is a Constant, so each residual compiles
+once per element family and is reused.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import numpy as np
 import ufl
 
 import dolfinx_solver  # noqa: F401
+import dolfinx
 from dolfinx import fem
 from petsc4py import PETSc
 
@@ -25,16 +26,16 @@ from aspiration.free_sphere import free_sphere_stretch_of
 from aspiration.history import History, MaxwellHistory, RateMonitor
 from aspiration.geometry import Geometry
 from aspiration.scales import Scales
-from forms.contact import AugmentedLagrangianContact, PipetteProfile
+from forms.contact import PenaltyContact, PipetteProfile, RoundedEdgeGap, free_surface_weight
 from forms.equilibrium import mixed_solid_work, stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
 from forms.maxwell import MaxwellMode
-from forms.biphasic import Darcy, cell_size, free_surface_weight, total_first_piola
+from forms.biphasic import Darcy, cell_size, total_first_piola
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import Seal, angle_of_point, suction_work
 from forms.spring import axial_spring_energy
 from forms.surface_tension import surface_energy
-from meshes import Tags, place_cell
+from meshes import PipetteWall, RoundedEdge, Tags, place_cell
 
 
 @dataclass
@@ -42,7 +43,6 @@ class Knobs:
     """The run-time parameters of the residual, all nondimensional Constants."""
 
     suction: fem.Constant  # dp / G
-    penalty: fem.Constant  # eps Rp / G
     spring: fem.Constant  # k Rp / G (seating residual only)
     seal_angle: fem.Constant  # theta_s (rad), see forms.pressure_load
     seal_half_width: fem.Constant
@@ -55,8 +55,7 @@ class AspirationProblem:
     w: fem.Function  # the mixed (u, p) unknown
     knobs: Knobs
     material: NeoHookean
-    contact: AugmentedLagrangianContact
-    multiplier: fem.Function  # contact pressure of the last accepted state (G)
+    contact: PenaltyContact
     seal: Seal
     residual: ufl.Form
     seating_residual: ufl.Form
@@ -132,24 +131,25 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     contact_cfg = scene.solver.contact
     knobs = Knobs(
         suction=constant(0.0),
-        penalty=constant(scales.from_E(contact_cfg.penalty_E_per_Rp)),
         spring=constant(0.0),
         seal_angle=constant(0.0),
         seal_half_width=constant(math.radians(scene.solver.seal.half_width_deg)),
     )
-    outer_corner = None if geometry.outer_corner_radius is None else constant(geometry.outer_corner_radius)
-    profile = PipetteProfile(constant(geometry.corner_radius), constant(geometry.outer_radius), outer_corner)
-    multiplier = fem.Function(fem.functionspace(mesh, ("Lagrange", 2)), name="contact_multiplier")
-    contact = AugmentedLagrangianContact(
-        profile, knobs.penalty, constant(scales.from_E(contact_cfg.smoothing_band_E)), multiplier
-    )
-    seal = Seal(profile.fillet_centre, knobs.seal_angle, knobs.seal_half_width)
+    profile = pipette_profile(geometry.wall, constant)
+    stiffness = constant(contact_cfg.penalty_factor) / cell_size_field(mesh)
+    contact = PenaltyContact(profile, stiffness, constant(scales.from_E(contact_cfg.smoothing_band_E)))
+    centre = geometry.fillet_centre
+    seal = Seal((constant(centre[0]), constant(centre[1])), knobs.seal_angle, knobs.seal_half_width)
     # the seal starts where the undeformed sphere touches the fillet
     knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, geometry.placement.touch_point)
 
     dx, ds_contact = geometry.dx, geometry.ds_contact
-    contact_work = ufl.derivative(contact.energy(x) * R * ds_contact, w, ufl.TestFunction(W))
-    suction = suction_work(knobs.suction, seal, x, F, v, X, N) * ds_contact
+    # the suction acts on the free lumen-side surface; where the cell is pressed on the glass harder
+    # than the suction pulls, the glass carries the whole normal traction (the ramp's band keeps
+    # the fade finite at a small tare)
+    band = contact.smoothing
+    free = free_surface_weight(contact.pressure(x), constant(contact_cfg.sealed_over_suction) * knobs.suction + band)
+    suction = suction_work(knobs.suction, seal, x, F, v, X, N, free) * ds_contact
     history = build_history(scene, geometry, F, constant)
     maxwell_piola = None
     if history is not None and history.maxwell is not None:
@@ -170,6 +170,7 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
         solid = mixed_solid_work(material, F, p, v, q, X) * dx
         if maxwell_piola is not None:
             solid += stress_power(maxwell_piola, v, X) * dx
+    contact_work = ufl.derivative(contact.energy(x) * R * ds_contact, w, ufl.TestFunction(W))
     residual = solid + contact_work + suction
     tension = scales.tension(scene.material.cortical_tension_N_per_m)
     anchor = None
@@ -187,8 +188,28 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     radial = W.sub(0).sub(0)
     axis_dofs = fem.locate_dofs_topological(radial, mesh.topology.dim - 1, axis)
     bcs = [fem.dirichletbc(PETSc.ScalarType(0.0), axis_dofs, radial)]
-    return AspirationProblem(geometry, W, w, knobs, material, contact, multiplier, seal, residual, residual + spring,
+    return AspirationProblem(geometry, W, w, knobs, material, contact, seal, residual, residual + spring,
                              bcs, history, darcy, outflow)
+
+
+def pipette_profile(wall: PipetteWall, constant) -> PipetteProfile:
+    """forms.contact's gap for the wall, its lengths as Constants."""
+
+    def edge(e: RoundedEdge) -> RoundedEdgeGap:
+        return RoundedEdgeGap((constant(e.centre[0]), constant(e.centre[1])), constant(e.size), e.toward_r,
+                              constant(e.exponent))
+
+    return PipetteProfile(constant(wall.outer_radius), edge(wall.mouth), edge(wall.outer))
+
+
+def cell_size_field(mesh) -> fem.Function:
+    """h per cell (the longest edge, reference configuration), the scale of the contact penalty."""
+    h = fem.Function(fem.functionspace(mesh, ("DG", 0)), name="cell_size")
+    tdim = mesh.topology.dim
+    index_map = mesh.topology.index_map(tdim)
+    cells = np.arange(index_map.size_local + index_map.num_ghosts, dtype=np.int32)
+    h.x.array[:] = dolfinx.cpp.mesh.h(mesh._cpp_object, tdim, cells)
+    return h
 
 
 @dataclass(frozen=True)
@@ -206,7 +227,7 @@ def shrunk_start(w: fem.Function, geometry: Geometry, stretch: float, tension: f
     the shrunk cell off the lip and lets it fall onto it in one jump when it is relaxed (Newton
     fails there). p is the Laplace pressure; a biphasic cell's fluid is drained at the tare."""
     placement = geometry.placement
-    shrunk = place_cell(stretch * placement.cell_radius, geometry.corner_radius)
+    shrunk = place_cell(stretch * placement.cell_radius, geometry.wall)
     shift = shrunk.centre_z - stretch * placement.centre_z  # x = l (X - c) + c'
     w.sub(0).interpolate(lambda x: np.vstack([(stretch - 1) * x[0], (stretch - 1) * x[1] + shift]))
     if not fluid:

@@ -17,7 +17,6 @@ import ufl
 from mpi4py import MPI
 
 import dolfinx_solver  # noqa: F401
-import dolfinx.la
 from dolfinx import fem
 
 from aspiration.geometry import SURFACE_QUADRATURE_DEGREE
@@ -89,7 +88,7 @@ class ContactState:
         mesh = geometry.mesh
         x = problem.current_position
         contact = problem.contact
-        nodal = problem.multiplier.function_space.element.interpolation_points
+        nodal = fem.functionspace(mesh, ("Lagrange", 2)).element.interpolation_points
         self.pressure_expression = fem.Expression(contact.pressure(x), nodal)
         tdim = mesh.topology.dim
         mesh.topology.create_connectivity(tdim - 1, tdim)
@@ -112,47 +111,63 @@ class ContactState:
     def max_penetration(self) -> float:
         return global_max(self._mesh.comm, self._values[:, 1])
 
-    def arc(self) -> tuple[float, float, float] | None:
-        """(first, centroid, last) seal angle of the points in contact, or None without contact."""
+    def arc(self, threshold: float = 0.0) -> tuple[float, float, float] | None:
+        """(first, centroid, last) seal angle of the points pressed harder than threshold, the
+        centroid weighted by the contact pressure; None if there are none."""
         comm = self._mesh.comm
         t, a = self._values[:, 0], self._values[:, 2]
-        total = comm.allreduce(float(t.sum()))
+        pressed = t > threshold
+        total = comm.allreduce(float(t[pressed].sum()))
         if total <= 0:
             return None
-        touching = t > 0
-        centroid = comm.allreduce(float((t * a).sum())) / total
-        return global_min(comm, a[touching]), centroid, global_max(comm, a[touching])
+        centroid = comm.allreduce(float((t[pressed] * a[pressed]).sum())) / total
+        return global_min(comm, a[pressed]), centroid, global_max(comm, a[pressed])
 
 
-class SurfaceAverage:
-    """Lumped L2 projection onto the quadratic trace space of the contact surface:
-    lambda_i = int t N_i R ds / int N_i R ds over the contact facets, zero elsewhere.
+class SurfaceFolds:
+    """Whether the deformed contact surface crosses itself: a fold, where the lip tucks the surface
+    layer under itself (a crease). The model has no self-contact, so such a state has the cell
+    passing through itself and is not an answer. The surface is followed through its facets'
+    ends and midpoints, in the order of their reference polar angle on the sphere."""
 
-    Each nodal value is a weighted average of t over the node's facets, so it sees the pressure
-    at the Gauss points (unlike interpolation at the nodes; that was measured to be worse). On the
-    quadratic trace the weights are not all positive: a P2 vertex function is negative on part of
-    its edges, so a curved pressure profile gives vertex values below it (t = x^2 on an edge gives
-    -0.1 at the vertex where t = 0). docs/robustness.md has what a P1 multiplier, which is a
-    positive average, changes.
-    """
+    def __init__(self, problem: AspirationProblem):
+        geometry = problem.geometry
+        mesh = geometry.mesh
+        tdim = mesh.topology.dim
+        mesh.topology.create_connectivity(tdim - 1, tdim)
+        facets = geometry.facet_tags.find(int(Tags.CONTACT_SURFACE))
+        pairs = fem.compute_integration_domains(fem.IntegralType.exterior_facet, mesh.topology, facets)
+        self._entities = np.asarray(pairs, dtype=np.int32).reshape(-1, 2)
+        X, x = ufl.SpatialCoordinate(mesh), problem.current_position
+        polar = ufl.atan2(X[0], X[1] - geometry.placement.centre_z)
+        self._expression = fem.Expression(ufl.as_vector([polar, x[0], x[1]]), np.array([[0.0], [0.5], [1.0]]))
+        self._mesh = mesh
 
-    def __init__(self, target: fem.Function, source, geometry):
-        space = target.function_space
-        R = radius(ufl.SpatialCoordinate(geometry.mesh))
-        mu = ufl.TestFunction(space)
-        weights = fem.assemble_vector(fem.form(mu * R * geometry.ds_contact))
-        weights.scatter_reverse(dolfinx.la.InsertMode.add)
-        weights.scatter_forward()
-        self._inverse_weights = np.divide(1.0, weights.array, out=np.zeros_like(weights.array),
-                                          where=weights.array > 0)
-        self._moment = fem.form(source * mu * R * geometry.ds_contact)
-        self._target = target
+    def __call__(self) -> bool:
+        local = self._expression.eval(self._mesh, self._entities).reshape(-1, 3) if self._entities.size else \
+            np.zeros((0, 3))
+        gathered = np.vstack(self._mesh.comm.allgather(local))
+        _, first = np.unique(np.round(gathered[:, 0], 12), return_index=True)  # shared ends once
+        points = gathered[first][np.argsort(gathered[first, 0]), 1:]
+        return polyline_crosses_itself(points)
 
-    def __call__(self) -> None:
-        moment = fem.assemble_vector(self._moment)  # assembled before target is overwritten
-        moment.scatter_reverse(dolfinx.la.InsertMode.add)
-        moment.scatter_forward()
-        self._target.x.array[:] = moment.array * self._inverse_weights
+
+def polyline_crosses_itself(points: np.ndarray) -> bool:
+    """True if two non-adjacent segments of the polyline through `points` (N, 2) intersect."""
+    a, b = points[:-1], points[1:]
+    d = b - a
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    # segment i against segment j: both straddle each other's line
+    ab_c = cross(d[:, None, :], a[None, :, :] - a[:, None, :])
+    ab_d = cross(d[:, None, :], b[None, :, :] - a[:, None, :])
+    cd_a = cross(d[None, :, :], a[:, None, :] - a[None, :, :])
+    cd_b = cross(d[None, :, :], b[:, None, :] - a[None, :, :])
+    crossing = (ab_c * ab_d < 0) & (cd_a * cd_b < 0)
+    apart = np.abs(np.subtract.outer(np.arange(len(d)), np.arange(len(d)))) > 1
+    return bool(np.any(crossing & apart))
 
 
 @dataclass

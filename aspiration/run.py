@@ -15,10 +15,11 @@ import dolfinx_solver  # noqa: F401
 from dolfinx import fem
 
 from aspiration.config import Hold, Ramp, Scene
-from aspiration.driver import AspirationRun, Equilibrium, RunFailed, State
+from aspiration.driver import AspirationRun, Equilibrium, RunFailed, State, StopRequested
 from aspiration.geometry import build_geometry
+from aspiration.logs import WarningTally
 from aspiration.outline import write_pipette_outline
-from aspiration.outputs import CsvLog, FieldLog, OutputField, versions, write_json
+from aspiration.outputs import CsvLog, FieldLog, OutputField, make_directory, versions, write_json
 from aspiration.problem import AspirationProblem, build_problem
 from aspiration.scales import Scales
 
@@ -34,6 +35,8 @@ class RunResult:
     message: str = ""
     counts: dict[str, int] = field(default_factory=dict)
     markers: list = field(default_factory=list)  # (label, State) at protocol segment ends
+    warnings: list[dict] = field(default_factory=list)  # {message, count}: what the run warned about
+    field_times: list[float] = field(default_factory=list)  # the times of fields.xdmf and fields.pvd, in order
 
     @property
     def requested(self) -> list[State]:
@@ -105,21 +108,30 @@ class OutputExists(FileExistsError):
     """The output directory already holds results; str() is one line."""
 
 
-RESULT_FILES = ("aspiration.csv", "summary.json", "fields.xdmf")
+RESULT_FILES = ("aspiration.csv", "summary.json", "fields.xdmf", "fields.pvd")
 
 
 def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
               jit_options: dict | None = None, force: bool = False) -> RunResult:
-    """Run the scene, writing as it goes. Refuses to overwrite earlier results unless force.
+    """Run the scene, writing as it goes. Refuses to overwrite earlier results unless force
+    (OutputExists), and an output directory it cannot create (outputs.OutputError).
     An interruption (KeyboardInterrupt, or SIGTERM turned into one by the CLI) still writes
     summary.json with status "interrupted" and propagates."""
     out = Path(out_dir)
     if not force and any((out / name).exists() for name in RESULT_FILES):
         raise OutputExists(f"{out} already holds results: choose another --out (or output.directory), "
                            "or pass --force to overwrite them")
-    if comm.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-    comm.barrier()
+    make_directory(out, comm)
+    tally = WarningTally()
+    try:
+        with tally:
+            return _solve_and_write(scene, out, comm, jit_options, tally)
+    finally:
+        tally.repeat("the run")
+
+
+def _solve_and_write(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | None,
+                     tally: WarningTally) -> RunResult:
     write_pipette_outline(out, scene, comm)
     scales = Scales.of(scene)
     timings: dict[str, float] = {}
@@ -141,12 +153,21 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
     field_log = FieldLog(out / "fields.xdmf", geometry.mesh, fields, scales.length_um) if fields else None
     io_seconds = 0.0
 
+    def write_fields(state: State) -> None:
+        """XDMF time: protocol time, or for equilibria k for the k-th requested state (0 the tare)
+        and k + 0.5 for a continuation state after it (the last one of a run cut short)."""
+        requested = sum(s.requested for s in run.states if s.step <= state.step) - 1
+        field_log.write(state.time if state.time is not None else requested + (0.0 if state.requested else 0.5))
+        written_steps.add(state.step)
+
+    written_steps: set[int] = set()
+
     def on_state(state: State) -> None:
         nonlocal io_seconds
         t = time.perf_counter()
         csv_log.write(state_row(state, scales))
         if field_log is not None and state.requested:
-            field_log.write(state.time if state.time is not None else float(sum(s.requested for s in run.states) - 1))
+            write_fields(state)
         io_seconds += time.perf_counter() - t
         when = f"t = {state.time:8.3f} s  " if state.time is not None else ""
         log.info("%sdp = %7.2f Pa  L/Rp = %.5f  Newton %2d  %s%s", when, scales.to_Pa(state.suction), state.length,
@@ -156,23 +177,31 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
     run = AspirationRun(scene, problem, eq, on_state)
     result = RunResult(scene, run.states, timings, counts=counts, markers=run.markers)
     t0 = time.perf_counter()
+    stopped_cleanly = False  # failed or asked to stop between states: the fields are those of the last state
     try:
         run.seat()
         run.load()
     except RunFailed as exc:
         result.status, result.message = "failed", str(exc)
-    except KeyboardInterrupt:
+        stopped_cleanly = True
+    except KeyboardInterrupt as exc:
         result.status, result.message = "interrupted", f"interrupted after {len(run.states)} converged states"
+        # asked between two states; a second Ctrl-C may land inside a solve, with the solution half-way
+        stopped_cleanly = isinstance(exc, StopRequested)
         raise
     except Exception as exc:  # a bug or a library error: say so in the summary, then propagate
         result.status, result.message = "error", f"{type(exc).__name__}: {exc}"
         raise
     finally:
+        if field_log is not None and stopped_cleanly and run.states and run.states[-1].step not in written_steps:
+            write_fields(run.states[-1])  # what the run reached, for ParaView and the plots
         timings["solve_s"] = time.perf_counter() - t0 - io_seconds
         timings["io_s"] = io_seconds
         csv_log.close()
         if field_log is not None:
             field_log.close()
+        result.warnings = tally.as_list()
+        result.field_times = field_log.written if field_log is not None else []
         write_json(out / "summary.json", summary(result, scales, eq), comm)
     return result
 
@@ -222,7 +251,12 @@ def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
         "equilibria" if result.scene.loading.protocol is None else "requested_times": requested,
         **({"creep": creep_summary(result, scales)} if result.scene.loading.protocol is not None else {}),
         "converged_states": len(states),
+        "field_times": result.field_times,
         "max_penetration_over_Rp": max((s.penetration for s in states), default=None),
+        # the solver warns once; this counts every state it accepted above the tolerance
+        "states_over_penetration_tolerance": sum(s.penetration > result.scene.solver.contact.max_penetration_over_Rp
+                                                 for s in states),
+        "warnings": result.warnings,
         "wall_time_s": result.timings,
         "newton": solvers,
         "mesh": result.counts,

@@ -41,6 +41,7 @@ from aspiration.config import (ConfigError, Ramp, Scene, Strict, describe_error,
                                validate_mapping)
 from aspiration.driver import Equilibrium, StopOnSignals
 from aspiration.geometry import build_geometry
+from aspiration.outputs import directory_problem, rounded
 from aspiration.problem import build_problem
 from aspiration.run import creep_summary, output_fields, run_scene, state_row
 from aspiration.scales import Scales
@@ -52,8 +53,8 @@ progress_log = logging.getLogger("aspiration.sweep")
 SWEEP_CSV = "sweep.csv"
 MANIFEST = "sweep.json"
 # Scenes that share a form signature load the compiled forms that the warm-up left in the
-# cache; the timeout only matters for a form the warm-up missed (10 s default, see
-# /work/shared/notes/solver-findings.md), and a compile under load can take longer.
+# cache; the timeout only matters for a form the warm-up missed (dolfinx waits 10 s for another
+# process's compile lock by default), and a compile under load can take longer.
 JIT_OPTIONS = {"timeout": 120}
 KEPT_STATUSES = ("completed", "failed")  # rows that survive a restart; "error" rows are rerun
 MAX_ERROR_LINES = 10
@@ -139,6 +140,9 @@ def _short(value: Any) -> str:
 # -- reading and validating ---------------------------------------------------------------------
 
 def parse_sweep(data: Any, source: str = "sweep") -> Sweep:
+    if isinstance(data, dict) and "base" not in data and "cell" in data:
+        raise ConfigError(f"{source}: this is a scene file, not a sweep (base plus grid or scenes): "
+                          f"run it with 'aspirate run {source}'")
     # distinct lines only: a bad base fails both arms of its union, one line says it
     return validate_mapping(Sweep, data, f"{source}: the top level must be a mapping (base, grid or scenes, output, ...)",
                             lambda err: f"{source}: {_describe(err)}")
@@ -284,7 +288,7 @@ def _cell(value: Any) -> str:
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, float):
-        return repr(value)  # every digit: serial and parallel sweeps compare to round-off
+        return repr(rounded(value))  # 12 digits: serial and parallel sweeps compare to 1e-10
     if isinstance(value, list | dict):
         return json.dumps(value)
     return str(value)
@@ -332,7 +336,9 @@ def write_rows(path: Path, names: list[str], rows: list[dict]) -> None:
 def prepare_output(out: Path, names: list[str], stamp: str, *, force: bool, retry_failed: bool) -> set[str]:
     """Rank 0, before any group starts: check that sweep.csv belongs to this sweep, rewrite it
     with the rows that will not be rerun, and return their scene ids."""
-    out.mkdir(parents=True, exist_ok=True)
+    problem = directory_problem(out)
+    if problem is not None:
+        raise ConfigError(problem)
     csv_path, manifest = out / SWEEP_CSV, out / MANIFEST
     if force:
         csv_path.unlink(missing_ok=True)
@@ -374,7 +380,7 @@ def form_signature(scene: Scene) -> tuple:
     biphasic = material.model == "biphasic"
     return (material.model, getattr(material, "solid", None), scene.mesh.element, scene.mesh.quadrature_degree,
             scene.output.fields, scene.solver.darcy.lumen_pressure if biphasic else None,
-            material.volumetric, scene.pipette.outer_corner_radius_um is not None, material.cortical_tension_N_per_m > 0)
+            material.volumetric, material.cortical_tension_N_per_m > 0)
 
 
 def warm_jit(scenes: list[Scene]) -> None:
@@ -390,17 +396,8 @@ def warm_jit(scenes: list[Scene]) -> None:
                 output_fields(problem, eq, Scales.of(scene))
         except Exception as exc:  # the scene will meet it again and report it in its row
             log.warning("JIT warm-up of %s failed: %s: %s", signature, type(exc).__name__, exc)
-    _forget_unused_solver_options()
     log.info("warmed the JIT cache for %d form signature%s in %.1f s", len(distinct), "s"[len(distinct) == 1:],
              time.perf_counter() - t0)
-
-
-def _forget_unused_solver_options() -> None:
-    """The warm-up never factorises, so PETSc would list the MUMPS options as unused at exit."""
-    options = PETSc.Options()
-    for name in list(options.getAll()):
-        if name.startswith("aspiration_"):
-            options.delValue(name)
 
 
 # -- running ------------------------------------------------------------------------------------
@@ -447,11 +444,14 @@ def run_sweep(run: SweepRun, *, force: bool = False, retry_failed: bool = False,
                 interrupted, failed = _run_group(run, pending, group, world.rank // size, world.size // size, stop)
             finally:
                 group.Free()
-    code = EXIT_INTERRUPTED if interrupted else EXIT_FAILED if failed else EXIT_OK
-    code = world.allreduce(code, op=MPI.MAX)  # 130 > 1 > 0: the worst outcome of any group
+    # failed rows kept from earlier runs count as much as this run's: a rerun with nothing left
+    # to do is not a success while sweep.csv holds a scene that did not complete
+    if world.rank == 0 and _report(run) > 0:
+        failed = True
     if world.rank == 0:
-        _report(run)
-    return code
+        _picture(run)
+    code = EXIT_INTERRUPTED if interrupted else EXIT_FAILED if failed else EXIT_OK
+    return world.allreduce(code, op=MPI.MAX)  # 130 > 1 > 0: the worst outcome of any group
 
 
 def _setup(run: SweepRun, world, force: bool, retry_failed: bool, stamp: str) -> set[str] | str:
@@ -514,7 +514,23 @@ def _headline(row: dict, item: SweepScene) -> str:
     return f", L/Rp = {row['final_length_over_Rp']:.5f} at {where}" + (f": {row['message']}" if row["message"] else "")
 
 
-def _report(run: SweepRun) -> None:
+SWEEP_PNG = "sweep.png"
+
+
+def _picture(run: SweepRun) -> None:
+    """sweep.png: every scene's L/Rp curve, labelled by its overrides."""
+    from aspiration.plots import plot_sweep
+
+    scenes = [(", ".join(f"{k.rsplit('.', 1)[-1]}={_short(v)}" for k, v in s.overrides.items()) or "base",
+               run.out / s.directory) for s in run.scenes]
+    try:
+        log.info("wrote %s", plot_sweep(scenes, run.out / SWEEP_PNG))
+    except OSError as exc:  # the rows are what matters; a picture that cannot be written is a warning
+        log.warning("could not write %s: %s", run.out / SWEEP_PNG, exc.strerror or exc)
+
+
+def _report(run: SweepRun) -> int:
+    """Log what sweep.csv holds for this sweep; returns the number of its rows that did not complete."""
     _, rows = read_rows(run.out / SWEEP_CSV)
     ids = {s.id for s in run.scenes}
     statuses = [r["status"] for r in rows if r["scene_id"] in ids]
@@ -522,6 +538,7 @@ def _report(run: SweepRun) -> None:
     missing = len(ids) - len(statuses)
     log.info("sweep: %d scenes: %s%s; results in %s", len(ids), counts,
              f", {missing} not run (interrupted: run again to resume)" if missing else "", run.out / SWEEP_CSV)
+    return sum(status != "completed" for status in statuses)
 
 
 # -- command line -------------------------------------------------------------------------------
@@ -551,7 +568,8 @@ def main(args: argparse.Namespace) -> int:
     run = SweepRun(sweep, scenes, args.out or Path(sweep.output.directory), getattr(args, "verbose", False))
     code = solve(run, args, fingerprint(sweep, base))
     if code == EXIT_FAILED:
-        return report_error(f"some scenes did not complete: their rows in {run.out / SWEEP_CSV} say why", code)
+        return report_error(f"some scenes did not complete: their rows in {run.out / SWEEP_CSV} say why "
+                            "(--retry-failed reruns them)", code)
     return code
 
 

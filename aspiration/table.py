@@ -45,7 +45,7 @@ TABLE_CSV, TABLE_PNG = "table.csv", "table.png"
 NU_KEY, DIAMETER_KEY = "material.poissons_ratio", "cell.diameter_um"
 MIN_POINTS = 3  # a line and a parabola need at least three loads
 
-# The reference study's pipette and an average chondrocyte's E (spec §1); the cell diameter and
+# The reference study's pipette and an average chondrocyte's E (docs/model.md §1); the cell diameter and
 # Poisson's ratio come from the grid, the pressures from the loads.
 DEFAULT_BASE = {
     "cell": {"diameter_um": 13.7},

@@ -50,7 +50,7 @@ def process_times(work: Path) -> list[dict]:
     return rows
 
 
-PETSC_EVENTS = {"jacobian_s": "SNESJacobianEval", "residual_s": "SNESFunctionEval",
+PETSC_EVENTS = {"jacobian_s": "NewtonJacobian", "residual_s": "NewtonResidual",
                 "factor_s": "PCSetUp", "lu_solve_s": "KSPSolve"}
 
 

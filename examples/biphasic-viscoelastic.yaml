@@ -1,4 +1,4 @@
-# The average chondrocyte of spec §1 as a biphasic cell whose skeleton is viscoelastic (S6)-(S7)
+# The average chondrocyte of docs/model.md §1 as a biphasic cell whose skeleton is viscoelastic (S6)-(S7)
 # inside (S8)-(S10): the fluid drains in ~1 s (k = 7.7e-15 m^4/(N s)), the Maxwell mode creeps
 # over relaxation_time_s. beta and relaxation_time_s are illustrative, as in creep.yaml.
 cell:     {diameter_um: 13.7}
@@ -8,6 +8,6 @@ material: {model: biphasic, solid: viscoelastic, youngs_modulus_Pa: 480.0, poiss
 loading:
   tare_pressure_Pa: 10.0
   protocol:
-    - {ramp_to_Pa: 362.0, over_s: 0.5}
+    - {ramp_to_Pa: 372.0, over_s: 0.5}
     - {hold_s: 180.0}
 output: {directory: results/biphasic-viscoelastic}

@@ -1,4 +1,5 @@
-# The average chondrocyte of spec §1 (Dc 13.7 um, Dp 5 um) under 362 Pa for 180 s, then release.
+# The average chondrocyte of docs/model.md §1 (Dc 13.7 um, Dp 5 um): the suction from the 10 Pa tare to 372 Pa
+# (a 362 Pa step) for 180 s, then back to the tare.
 # beta and relaxation_time_s are illustrative, not fitted (fitting is aspirate fit, not yet here).
 cell:     {diameter_um: 13.7}
 pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
@@ -6,8 +7,8 @@ material: {model: viscoelastic, youngs_modulus_Pa: 480.0, poissons_ratio: 0.4, b
 loading:
   tare_pressure_Pa: 10.0
   protocol:
-    - {ramp_to_Pa: 362.0, over_s: 0.5}
+    - {ramp_to_Pa: 372.0, over_s: 0.5}
     - {hold_s: 180.0}
-    - {ramp_to_Pa: 0.0, over_s: 0.5}
+    - {ramp_to_Pa: 10.0, over_s: 0.5}
     - {hold_s: 120.0}
 output: {directory: results/creep}

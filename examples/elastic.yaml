@@ -1,4 +1,4 @@
-# The average chondrocyte of the reference study (spec §1), compressible neo-Hookean (S4).
+# The average chondrocyte of the reference study (docs/model.md §1), compressible neo-Hookean (S4).
 cell:     {diameter_um: 13.7}
 pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
 material: {model: neo-hookean, youngs_modulus_Pa: 480.0, poissons_ratio: 0.4}   # 0.5 = incompressible

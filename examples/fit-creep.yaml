@@ -1,5 +1,5 @@
 # Fit E, beta and lambda of the viscoelastic cell (S6)-(S7), nu = 0.4, to the average chondrocyte's
-# creep curve of spec §1 ((S1) with k1 = 240 Pa, k2 = 160 Pa, tau = 33 s at 362 Pa; see the CSV).
+# creep curve of docs/model.md §1 ((S1) with k1 = 240 Pa, k2 = 160 Pa, tau = 33 s for a 362 Pa step; see the CSV).
 # The mesh and the time tolerance are coarser than examples/creep.yaml so that the fit (about 20
 # solves) takes well under two minutes; docs/fitting.md has what that costs in accuracy.
 cell:     {diameter_um: 13.7}
@@ -8,7 +8,7 @@ material: {model: viscoelastic, poissons_ratio: 0.4}   # E, beta, lambda start f
 loading:
   tare_pressure_Pa: 10.0
   protocol:
-    - {ramp_to_Pa: 362.0, over_s: 0.5}
+    - {ramp_to_Pa: 372.0, over_s: 0.5}
     - {hold_s: 180.0}
 mesh:     {mouth_size_over_Rp: 0.07, bulk_size_over_Rp: 0.7}
 solver:   {time_stepping: {stress_tolerance_over_G: 1.0e-2}}

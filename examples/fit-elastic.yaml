@@ -1,5 +1,5 @@
 # Fit E of the compressible neo-Hookean cell (S4), nu = 0.4, to equilibrium lengths: those the
-# half-space formula (S2) gives for the average chondrocyte of spec §1 (E = 360 Pa; see the CSV).
+# half-space formula (S2) gives for the average chondrocyte of docs/model.md §1 (E = 360 Pa; see the CSV).
 # One continuation over dp/E serves every E (docs/fitting.md), so this takes seconds.
 cell:     {diameter_um: 13.7}
 pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}

@@ -71,13 +71,6 @@ class Darcy:
         return weight * (flux_out * q + ufl.dot(Q_test, N2) * (p - target) + penalty * (p - target) * q) * radius(X)
 
 
-def free_surface_weight(contact_pressure, onset) -> ufl.core.expr.Expr:
-    """1 on the free surface, 0 in contact: a C2 step in the contact pressure over [0, onset]."""
-    from forms.pressure_load import smooth_step
-
-    return 1 - smooth_step(2 * contact_pressure / onset - 1)
-
-
 def total_first_piola(solid_first_piola, F, p) -> ufl.core.expr.Expr:
     """(S8): the mixture's first Piola stress, P_s - p J F^-T."""
     return solid_first_piola - p * ufl.det(F) * ufl.inv(F).T

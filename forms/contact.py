@@ -1,26 +1,19 @@
-"""Frictionless contact with the rigid pipette (spec §2-§3): exact gap, smooth penalty.
+"""Frictionless contact with the rigid pipette wall (docs/model.md §3): its gap, and a penalty.
 
-The pipette wall is the convex strip 1 <= r <= Ro, z >= 0 whose inner mouth edge is rounded by
-a fillet of radius rf centred at (1 + rf, rf). Its signed distance g(x) (positive outside) is:
-    fillet zone (r < 1 + rf and z < rf):  |x - c| - rf
-    elsewhere:                             max(-z, 1 - r, r - Ro)
-An optional outer fillet of radius ro (not in the spec: its wall has a sharp outer corner)
-rounds the outer edge the same way, centred at (Ro - ro, ro):
-    outer fillet zone (r > Ro - ro and z < ro):  |x - c_o| - ro
-(the zones are disjoint when rf + ro <= Ro - 1, which the config requires; with ro > (Ro - 1) / 2
-the inner distance jumps inside the glass, at r = Ro - ro, which only a deep iterate sees). The result is exact
-outside the wall (where the force vanishes anyway), continuous with a continuous normal across
-the zone boundaries, and the exact depth for shallow penetration.
+The gap. The wall occupies 1 <= r <= Ro, z >= 0 (units of Rp), both edges of its end rounded by
+quarter superellipses |p|^n + |q|^n = s^n (meshes.pipette: curvature-continuous for n > 2,
+a circle for n = 2). Near a rounding, with (p, q) >= 0 the distances from its centre c toward
+the two faces it joins, the signed distance is taken to first order, g = f / |grad f| with
+f = ||(p, q)||_n - s: it is zero on the rounding, its gradient is the unit normal there, and
+on the faces it equals their exact distance. Elsewhere g = max(-z, 1 - r, r - Ro), the exact
+distance to the end face, the bore and the outside. The pieces join with a continuous gap,
+normal and (for n > 2) curvature.
 
-The contact pressure per reference area is t_N = ramp(lambda + eps d): d = -g the penetration,
-eps the penalty stiffness and lambda a multiplier field (augmented Lagrangian). The driver
-updates lambda <- ramp(lambda + eps d) (projected on the surface) after each accepted state,
-so along a continuation the penalty only carries the change of contact pressure over one step
-and the penetration stays far below t_N / eps. With lambda = 0 this is a plain penalty. ramp is max(s, 0) made C1 by a
-cubic onset over a band s_b: zero for s <= 0 (no force at zero gap out of contact), exactly s
-beyond the band (so the Uzawa fixed point has no smoothing bias). The residual derives from the
-potential Ramp(lambda + eps d) / eps with Ramp' = ramp, so the contact tangent is symmetric and
-exact, including the rotation of the contact normal around the fillet.
+The contact law. A penalty per reference area, derived from the potential
+Ramp(-eps g) / eps (Ramp' = ramp, a C1 max(s, 0)), so the tangent is symmetric and exact, the
+rotation of the contact normal around the rounding included. eps = penalty_factor G / h with h
+the cell size: the penetration t h / (penalty_factor G) of a contact pressure t falls with the
+mesh, so the constraint is consistent in the limit, without a multiplier to carry between states.
 """
 
 from __future__ import annotations
@@ -31,40 +24,47 @@ import ufl
 
 
 @dataclass(frozen=True)
+class RoundedEdgeGap:
+    """The UFL gap of one rounding: centre (r, z), size s, direction of its radial face (-1: the
+    bore, at smaller r; +1: the outside), superellipse exponent n."""
+
+    centre: tuple[object, object]
+    size: object
+    toward_r: float
+    exponent: object
+
+    def contains(self, r, z):
+        """The quadrant of the rounding: between its two faces, below its centre."""
+        cr, cz = self.centre
+        beside = ufl.lt(r, cr) if self.toward_r < 0 else ufl.gt(r, cr)
+        return ufl.And(beside, ufl.lt(z, cz))
+
+    def distance(self, r, z):
+        cr, cz = self.centre
+        return superellipse_distance(self.toward_r * (r - cr), cz - z, self.size, self.exponent)
+
+
+def superellipse_distance(p, q, size, n):
+    """f / |grad f| with f = (p^n + q^n)^(1/n) - s, for p, q >= 0 (q = 0: exactly p - s)."""
+    norm = (p**n + q**n) ** (1.0 / n)
+    weight = norm ** (1.0 - n)  # d norm / dp = p^(n-1) norm^(1-n)
+    return (norm - size) / ufl.sqrt((p ** (n - 1) * weight) ** 2 + (q ** (n - 1) * weight) ** 2)
+
+
+@dataclass(frozen=True)
 class PipetteProfile:
-    """Pipette of inner radius 1, mouth fillet radius rf and outer radius Ro (units of Rp); an
-    outer fillet of radius ro (None: the sharp outer corner of spec §2) rounds the other edge."""
+    """The wall's outer radius Ro and its two roundings (units of Rp)."""
 
-    corner_radius: object
     outer_radius: object
-    outer_corner_radius: object = None
-
-    @property
-    def fillet_centre(self) -> tuple[object, object]:
-        return (1 + self.corner_radius, self.corner_radius)
-
-    @property
-    def outer_fillet_centre(self) -> tuple[object, object]:
-        return (self.outer_radius - self.outer_corner_radius, self.outer_corner_radius)
+    mouth: RoundedEdgeGap
+    outer: RoundedEdgeGap
 
     def gap(self, x) -> ufl.core.expr.Expr:
         """Signed distance from the current point x to the wall (positive outside)."""
         r, z = x[0], x[1]
-        strip = ufl.max_value(ufl.max_value(-z, 1 - r), r - self.outer_radius)
-        cr, cz = self.fillet_centre
-        gap = ufl.conditional(ufl.And(ufl.lt(r, cr), ufl.lt(z, cz)), _arc_distance(r, z, cr, cz, self.corner_radius),
-                              strip)
-        if self.outer_corner_radius is None:
-            return gap
-        # the same construction mirrored: the zones are disjoint (config: rf + ro <= wall)
-        orr, oz = self.outer_fillet_centre
-        return ufl.conditional(ufl.And(ufl.gt(r, orr), ufl.lt(z, oz)),
-                               _arc_distance(r, z, orr, oz, self.outer_corner_radius), gap)
-
-
-def _arc_distance(r, z, cr, cz, radius) -> ufl.core.expr.Expr:
-    """Signed distance to a fillet of the given radius centred at (cr, cz): |x - c| - radius."""
-    return ufl.sqrt((r - cr) ** 2 + (z - cz) ** 2) - radius
+        faces = ufl.max_value(ufl.max_value(-z, 1 - r), r - self.outer_radius)
+        gap = ufl.conditional(self.mouth.contains(r, z), self.mouth.distance(r, z), faces)
+        return ufl.conditional(self.outer.contains(r, z), self.outer.distance(r, z), gap)
 
 
 def smooth_ramp(s, band) -> ufl.core.expr.Expr:
@@ -81,24 +81,27 @@ def smooth_ramp_integral(s, band) -> ufl.core.expr.Expr:
 
 
 @dataclass(frozen=True)
-class AugmentedLagrangianContact:
-    """Penalty eps (G/Rp), onset band (G, in contact pressure), multiplier lambda (G; field or 0)."""
+class PenaltyContact:
+    """Penalty eps (G/Rp; a constant or a cell field) and onset band (G, in contact pressure)."""
 
     profile: PipetteProfile
     penalty: object
     smoothing: object
-    multiplier: object = 0.0
 
     def penetration(self, x) -> ufl.core.expr.Expr:
         return -self.profile.gap(x)
 
-    def _trial(self, x) -> ufl.core.expr.Expr:
-        return self.multiplier + self.penalty * self.penetration(x)
-
     def pressure(self, x) -> ufl.core.expr.Expr:
-        """Contact pressure per reference area; also the multiplier's update."""
-        return smooth_ramp(self._trial(x), self.smoothing)
+        """Contact pressure per reference area."""
+        return smooth_ramp(self.penalty * self.penetration(x), self.smoothing)
 
     def energy(self, x) -> ufl.core.expr.Expr:
         """Potential per reference area (multiply by R ds) whose variation is the contact force."""
-        return smooth_ramp_integral(self._trial(x), self.smoothing) / self.penalty
+        return smooth_ramp_integral(self.penalty * self.penetration(x), self.smoothing) / self.penalty
+
+
+def free_surface_weight(contact_pressure, onset) -> ufl.core.expr.Expr:
+    """1 on the free surface, 0 in contact: a C2 step in the contact pressure over [0, onset]."""
+    from forms.pressure_load import smooth_step
+
+    return 1 - smooth_step(2 * contact_pressure / onset - 1)

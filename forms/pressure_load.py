@@ -67,6 +67,6 @@ class Seal:
         return 1 - smooth_step((self.angle_of(x) - self.angle) / self.half_width)
 
 
-def suction_work(suction, seal: Seal, x, F, v, X, N) -> ufl.core.expr.Expr:
-    """Residual density of the suction dp on the lumen side: a pressure -dp chi(x)."""
-    return follower_pressure_work(-suction * seal.lumen_indicator(x), F, v, X, N)
+def suction_work(suction, seal: Seal, x, F, v, X, N, free=1.0) -> ufl.core.expr.Expr:
+    """Residual density of the suction dp on the lumen side: a pressure -dp chi(x) free(x)."""
+    return follower_pressure_work(-suction * seal.lumen_indicator(x) * free, F, v, X, N)

@@ -4,6 +4,7 @@ This package knows nothing of forms or configs: it turns numbers into tagged dol
 """
 
 from meshes.cell import CellMesh, CellPlacement, Tags, cell_in_pipette, place_cell
+from meshes.pipette import PipetteWall, RoundedEdge, superellipse_size
 from meshes.column import ColumnMesh, ColumnTags, column
 from meshes.shell import ShellMesh, ShellTags, thick_shell
 
@@ -18,5 +19,8 @@ __all__ = [
     "cell_in_pipette",
     "column",
     "place_cell",
+    "PipetteWall",
+    "RoundedEdge",
+    "superellipse_size",
     "thick_shell",
 ]

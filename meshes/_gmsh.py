@@ -86,15 +86,17 @@ SIZE_GROWTH = 0.3  # element size grows by this much per unit distance from a re
 REFINED_RADIUS = 0.25  # the smallest size holds within this distance of its point
 
 
-def grade_sizes(model: gmsh.model, refined: list[tuple[int, int, float]], bulk_size: float) -> None:
+def grade_sizes(model: gmsh.model, refined: list[tuple], bulk_size: float) -> None:
     """Background size: bulk_size, reduced linearly toward each refined entity.
 
-    refined: (dim, tag, size) with dim 0 (a point) or 1 (a curve); the size holds within
-    REFINED_RADIUS of the entity and grows by SIZE_GROWTH per unit distance beyond.
+    refined: (dim, tag, size[, hold, growth]) with dim 0 (a point) or 1 (a curve); the size holds
+    within `hold` of the entity (default REFINED_RADIUS) and grows by `growth` per unit distance
+    beyond (default SIZE_GROWTH).
     """
     field = model.mesh.field
     thresholds = []
-    for dim, tag, size in refined:
+    for dim, tag, size, *grading in refined:
+        hold, growth = grading if grading else (REFINED_RADIUS, SIZE_GROWTH)
         dist = field.add("Distance")
         field.setNumbers(dist, "PointsList" if dim == 0 else "CurvesList", [tag])
         if dim == 1:
@@ -103,8 +105,8 @@ def grade_sizes(model: gmsh.model, refined: list[tuple[int, int, float]], bulk_s
         field.setNumber(th, "InField", dist)
         field.setNumber(th, "SizeMin", size)
         field.setNumber(th, "SizeMax", bulk_size)
-        field.setNumber(th, "DistMin", REFINED_RADIUS)
-        field.setNumber(th, "DistMax", REFINED_RADIUS + max(bulk_size - size, 0.0) / SIZE_GROWTH)
+        field.setNumber(th, "DistMin", hold)
+        field.setNumber(th, "DistMax", hold + max(bulk_size - size, 0.0) / growth)
         thresholds.append(th)
     smallest = field.add("Min")
     field.setNumbers(smallest, "FieldsList", thresholds)

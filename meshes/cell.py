@@ -1,8 +1,8 @@
-"""The cell: a half-disk in the r-z plane resting in the pipette mouth (spec §2).
+"""The cell: a half-disk in the r-z plane resting in the pipette mouth (docs/model.md §2).
 
-All lengths are in units of the pipette inner radius Rp. The pipette wall occupies
-1 <= r <= Ro, z >= 0, with its inner mouth edge rounded by a fillet of radius rf centred at
-(1 + rf, rf). The sphere of radius Rc is centred on the axis and touches the fillet.
+All lengths are in units of the pipette inner radius Rp. The pipette wall (meshes.pipette)
+occupies 1 <= r <= Ro, z >= 0, with its mouth edge rounded. The sphere of radius Rc is centred
+on the axis and touches the rounded mouth edge.
 """
 
 from __future__ import annotations
@@ -11,13 +11,13 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-import numpy as np
 from mpi4py import MPI
 
 import dolfinx_solver  # noqa: F401
 import dolfinx
 
 from meshes._gmsh import Element, generate_and_convert, gmsh_model, grade_sizes, set_element_options
+from meshes.pipette import PipetteWall
 
 
 class Tags(IntEnum):
@@ -36,13 +36,8 @@ class CellPlacement:
     """Where the undeformed sphere sits relative to the pipette."""
 
     cell_radius: float
-    corner_radius: float
     centre_z: float  # sphere centre on the axis (below the mouth plane)
-    touch_point: tuple[float, float]  # where the sphere touches the fillet
-
-    @property
-    def fillet_centre(self) -> tuple[float, float]:
-        return (1.0 + self.corner_radius, self.corner_radius)
+    touch_point: tuple[float, float]  # where the sphere touches the mouth edge
 
     @property
     def touch_polar_angle(self) -> float:
@@ -56,15 +51,10 @@ class CellPlacement:
         return (0.0, self.centre_z + self.cell_radius)
 
 
-def place_cell(cell_radius: float, corner_radius: float) -> CellPlacement:
-    """Centre the sphere on the axis so that it touches the fillet (distance Rc + rf)."""
-    if cell_radius <= 1.0:
-        raise ValueError(f"cell radius {cell_radius} must exceed the pipette radius 1")
-    xf, zf = 1.0 + corner_radius, corner_radius
-    centre_z = zf - math.sqrt((cell_radius + corner_radius) ** 2 - xf**2)
-    d = math.hypot(xf, zf - centre_z)
-    touch = (cell_radius * xf / d, centre_z + cell_radius * (zf - centre_z) / d)
-    return CellPlacement(cell_radius, corner_radius, centre_z, touch)
+def place_cell(cell_radius: float, wall: PipetteWall) -> CellPlacement:
+    """Centre the sphere on the axis so that it rests on the mouth edge of the wall."""
+    centre_z, touch = wall.touch(cell_radius)
+    return CellPlacement(cell_radius, centre_z, touch)
 
 
 @dataclass(frozen=True)
@@ -77,14 +67,16 @@ class CellMesh:
 
 def cell_in_pipette(
     cell_radius: float,
-    corner_radius: float,
+    wall: PipetteWall,
     *,
-    mouth_size: float = 0.05,
-    bulk_size: float = 0.5,
+    mouth_size: float = 0.07,
+    bulk_size: float = 0.7,
     tongue_size: float | None = None,
     mouth_band: float = 1.0,
     contact_margin: float = 2.0,
-    element: Element = "quadrilateral",
+    surface_size: float | None = None,
+    surface_depth: float = 0.1,
+    element: Element = "triangle",
     comm: MPI.Comm = MPI.COMM_WORLD,
 ) -> CellMesh:
     """Quadratic mesh of the half-disk r >= 0 of the sphere, graded toward the pipette mouth.
@@ -94,15 +86,20 @@ def cell_in_pipette(
     aspirated. tongue_size: near the tip (default 2x mouth); bulk_size: far away.
     contact_margin: arc length beyond the touch point still tagged as able to reach the
     pipette; everything from the tip to there is CONTACT_SURFACE.
+    surface_size: a finer size on the surface of the mouth band, graded to mouth_size over
+    surface_depth below it: the layer the lip squeezes and stretches as it slides over it.
     """
-    place = place_cell(cell_radius, corner_radius)
+    place = place_cell(cell_radius, wall)
     tongue_size = 2.0 * mouth_size if tongue_size is None else tongue_size
     alpha_end = min(place.touch_polar_angle + contact_margin / cell_radius, math.radians(170.0))
     alpha_band = min(place.touch_polar_angle + min(mouth_band, contact_margin) / cell_radius, alpha_end)
     with gmsh_model("cell", comm) as model:
         if model is not None:
             band, top = _build_cell_geometry(model, place, alpha_band, alpha_end)
-            grade_sizes(model, [(1, band, mouth_size), (0, top, tongue_size)], bulk_size)
+            refined = [(1, band, mouth_size), (0, top, tongue_size)]
+            if surface_size is not None and surface_size < mouth_size:
+                refined.append((1, band, surface_size, 0.0, (mouth_size - surface_size) / surface_depth))
+            grade_sizes(model, refined, bulk_size)
             set_element_options(element)
         data = generate_and_convert(model, comm)
     return CellMesh(data.mesh, data.facet_tags, place, alpha_end)

@@ -14,7 +14,7 @@ from conftest import scene_dict
 
 E, NU, TARE = 480.0, 0.4, 10.0
 COARSE = {"mesh__mouth_size_over_Rp": 0.07, "mesh__bulk_size_over_Rp": 0.7, "output__fields": False}
-K_CELL = 7.7e-15  # m^4 / (N s), spec §4; the drainage time Rp^2 / (H_A k) is then ~1.2 s
+K_CELL = 7.7e-15  # m^4 / (N s), docs/model.md §4; the drainage time Rp^2 / (H_A k) is then ~1.2 s
 
 
 def biphasic(permeability, protocol, **changes):
@@ -39,7 +39,7 @@ def elastic_length(tmp_path, pressure_Pa, youngs=E, nu=NU, **changes):
 def test_mass_balance_volume_loss_is_the_integrated_outflow(tmp_path):
     """The cell's volume change equals the time integral of the fluid flux through its surface
     (backward Euler, exact for the discrete balance), to 1e-6 relative."""
-    result = run(tmp_path, biphasic(K_CELL, [{"ramp_to_Pa": 200.0, "over_s": 0.5}, {"hold_s": 3.0}]))
+    result = run(tmp_path, biphasic(K_CELL, [{"ramp_to_Pa": TARE + 200.0, "over_s": 0.5}, {"hold_s": 3.0}]))
     tare, last = result.states[0], result.states[-1]
     from aspiration.geometry import build_geometry  # the reference volume of this very mesh
 
@@ -56,20 +56,20 @@ def test_mass_balance_volume_loss_is_the_integrated_outflow(tmp_path):
 def test_drained_limit_without_seepage_is_the_compressible_elastic_cell(tmp_path):
     """With the pipette fluid at bath pressure (no pressure difference across the cell), a long
     hold drains the cell to the compressible elastic (S4) solution, within 0.5%."""
-    data = biphasic(K_CELL, [{"ramp_to_Pa": 150.0, "over_s": 0.5}, {"hold_s": 30.0}],
+    data = biphasic(K_CELL, [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.5}, {"hold_s": 30.0}],
                     solver__darcy={"lumen_pressure": "bath"})
     drained = run(tmp_path / "bi", data).states[-1].length
     assert drained == pytest.approx(elastic_length(tmp_path / "el", TARE + 150.0), rel=5e-3)
 
 
 def test_drained_limit_with_seepage_lies_between_compressible_and_incompressible(tmp_path):
-    """Spec §4 conditions (p = -dp inside the pipette): the long-hold state is the steady
+    """docs/model.md §4 conditions (p = -dp inside the pipette): the long-hold state is the steady
     seepage state, which a quasi-static ramp (each step drained) reaches too, within 0.5%;
     it lies between the compressible and incompressible elastic cells (as the reference
     study found). The slow ramp lags the drained path by about (drainage time) / (ramp time),
     6e-4 here."""
-    held = run(tmp_path / "held", biphasic(K_CELL, [{"ramp_to_Pa": 150.0, "over_s": 0.5}, {"hold_s": 30.0}]))
-    slow = run(tmp_path / "slow", biphasic(K_CELL, [{"ramp_to_Pa": 150.0, "over_s": 2000.0}]))
+    held = run(tmp_path / "held", biphasic(K_CELL, [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.5}, {"hold_s": 30.0}]))
+    slow = run(tmp_path / "slow", biphasic(K_CELL, [{"ramp_to_Pa": TARE + 150.0, "over_s": 2000.0}]))
     L_held, L_slow = held.states[-1].length, slow.states[-1].length
     assert L_held == pytest.approx(L_slow, rel=5e-3)
     compressible = elastic_length(tmp_path / "c", TARE + 150.0)
@@ -86,7 +86,7 @@ def test_undrained_limit_is_the_incompressible_elastic_cell(tmp_path):
     experiment), so the biphasic cell sits in the mouth as the compressible one does; at a 10 Pa
     tare that seating differs from the incompressible cell's enough to move L by 1.5% (the
     same tare effect as in the Maxwell jump test), at 1 Pa by 0.3%."""
-    result = run(tmp_path / "bi", biphasic(1e-20, [{"ramp_to_Pa": 150.0, "over_s": 0.5}],
+    result = run(tmp_path / "bi", biphasic(1e-20, [{"ramp_to_Pa": UNDRAINED_TARE + 150.0, "over_s": 0.5}],
                                            loading__tare_pressure_Pa=UNDRAINED_TARE))
     G = E / (2 * (1 + NU))
     incompressible = elastic_length(tmp_path / "el", UNDRAINED_TARE + 150.0, youngs=3 * G, nu=0.5,
@@ -125,7 +125,7 @@ def test_near_undrained_pressure_is_smooth_near_the_seal(tmp_path):
     vertex."""
     from aspiration.plots import read_fields
 
-    data = biphasic(1e-20, [{"ramp_to_Pa": 150.0, "over_s": 0.5}], loading__tare_pressure_Pa=UNDRAINED_TARE,
+    data = biphasic(1e-20, [{"ramp_to_Pa": UNDRAINED_TARE + 150.0, "over_s": 0.5}], loading__tare_pressure_Pa=UNDRAINED_TARE,
                     output__fields=True)
     run(tmp_path, data)
     summary = json.loads((tmp_path / "summary.json").read_text())
@@ -152,25 +152,25 @@ def length_at(result, t):
 def test_time_step_convergence_is_first_order(tmp_path):
     """Backward Euler in the mass balance (S9) is first order: L at t = 0.25 s after a pressure
     step converges at order 1 +- 0.2 under fixed steps. The scene is chosen so the time error
-    stands above the solver's noise floor (about 2e-5 in L/Rp, from the discrete seal moves):
-    a step load and no seepage (lumen_pressure: bath) make the creep large and fast; a plain
-    penalty removes the multiplier's path dependence. Nearer the step (t = 0.1 s) the order is
+    stands above the solver's noise floor (the seal settles on the contact centroid to a
+    tolerance): a step load and no seepage (lumen_pressure: bath) make the creep large and fast.
+    Nearer the step (t = 0.1 s) the order is
     still below 1, as expected for consolidation (dL/dt ~ t^-1/2); at t = 0.5 s the error is
     at the noise floor."""
-    protocol = [{"ramp_to_Pa": 150.0, "over_s": 0.0}, {"hold_s": 0.25}]
+    protocol = [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.0}, {"hold_s": 0.25}]
     lengths = []
     for dt in (0.025, 0.0125, 0.00625):
         data = biphasic(K_CELL, protocol, solver__time_stepping={"fixed_step_s": dt},
-                        solver__contact={"augmented": False}, solver__darcy={"lumen_pressure": "bath"})
+                        solver__darcy={"lumen_pressure": "bath"})
         lengths.append(run(tmp_path / f"dt{dt}", data).states[-1].length)
     order = math.log2(abs(lengths[0] - lengths[1]) / abs(lengths[1] - lengths[2]))
     assert order == pytest.approx(1.0, abs=0.2)
 
 
 def test_default_stepping_is_within_half_a_percent_of_the_refined_curve(tmp_path):
-    """The spec scene (ramp 0.5 s, seepage into the pipette): default adaptive steps against
+    """The study scene (ramp 0.5 s, seepage into the pipette): default adaptive steps against
     fixed 0.0125 s steps (whose time error is about 1e-5), at the ramp end and in the hold."""
-    protocol = [{"ramp_to_Pa": 150.0, "over_s": 0.5}, {"hold_s": 2.5}]
+    protocol = [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.5}, {"hold_s": 2.5}]
     times = [0.5, 1.0, 1.5, 3.0]
     refined = run(tmp_path / "refined", biphasic(K_CELL, protocol, solver__time_stepping={"fixed_step_s": 0.0125},
                                                  output__times_s=times))

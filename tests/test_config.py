@@ -25,11 +25,14 @@ def test_example_parses_with_defaults():
         ({"cell__diameter_um": 4.0}, "cell.diameter_um = 4 must exceed pipette.inner_diameter_um = 5"),
         ({"material__youngs_modulus_Pa": "soft"}, "material.youngs_modulus_Pa = 'soft': must be a number"),
         ({"loading__pressures_Pa": [50, 5]}, "loading.pressures_Pa[1] = 5 is below loading.tare_pressure_Pa = 10"),
-        ({"pipette__corner_radius_um": 2.0}, "pipette.corner_radius_um = 2 must be smaller than pipette.wall_thickness_um"),
+        ({"pipette__corner_radius_um": 2.0}, "pipette.corner_radius_um = 2 rounds 2.84 um of the end face, more than "
+                                             "pipette.wall_thickness_um = 1.25"),
         ({"output__times_s": [5.0]}, "output.times_s is for protocol runs"),
         ({"mesh__element": "hexahedron"}, "mesh.element = 'hexahedron': must be one of"),
         ({"pipette__outer_corner_radius_um": 1.0},
-         "pipette.outer_corner_radius_um = 1 plus the mouth fillet 0.375 must not exceed pipette.wall_thickness_um"),
+         "pipette.outer_corner_radius_um = 1 and the mouth's 0.375 round 1.95 um of the end face, more than "
+         "pipette.wall_thickness_um = 1.25"),
+        ({"pipette__fillet_exponent": 1.5}, "pipette.fillet_exponent = 1.5: must be >= 2"),
         ({"pipette__outer_corner_radius_um": 0.0}, "pipette.outer_corner_radius_um = 0.0: must be > 0"),
         ({"pipette__outer_corner_radius_um": "round"}, "pipette.outer_corner_radius_um = 'round': must be a number"),
         ({"material__volumetric": "cubic"}, "material.volumetric = 'cubic': must be one of 'quadratic' or 'log'"),
@@ -54,12 +57,20 @@ def test_bad_scene_is_one_clear_line(change, expected):
 
 
 def test_model_options_are_off_by_default():
-    """The sharp outer corner of spec §2, (S4)'s volumetric energy and no cortical tension, unless a scene asks."""
+    """(S4)'s volumetric energy and no cortical tension, unless a scene asks; the outer edge is
+    rounded like the mouth (docs/model.md §2), and a scene may round it otherwise."""
     scene = parse_scene(scene_dict())
-    assert scene.pipette.outer_corner_radius_um is None and scene.material.volumetric == "quadratic"
+    assert scene.pipette.outer_corner_um == scene.pipette.corner_um and scene.material.volumetric == "quadratic"
     assert scene.material.cortical_tension_N_per_m == 0.0
-    rounded = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.875, material__volumetric="log"))
-    assert rounded.pipette.outer_corner_radius_um == 0.875 and rounded.material.volumetric == "log"
+    rounded = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.5, material__volumetric="log"))
+    assert rounded.pipette.outer_corner_um == 0.5 and rounded.material.volumetric == "log"
+
+
+@pytest.mark.parametrize(("wall_um", "expected_um"), [(1.25, 0.375), (0.8, 0.188), (0.6, 0.047)])
+def test_default_outer_rounding_is_capped_to_fit_the_end_face(wall_um, expected_um):
+    """A thin wall leaves the outer edge what the mouth's rounding leaves of the end face."""
+    scene = parse_scene(scene_dict(pipette__wall_thickness_um=wall_um))
+    assert scene.pipette.outer_corner_um == pytest.approx(expected_um, abs=1e-3)
 
 
 def test_missing_key_is_named():

@@ -1,4 +1,4 @@
-"""Spec §6: biphasic confined-compression creep against the series solution, with the forms of
+"""docs/model.md §6: biphasic confined-compression creep against the series solution, with the forms of
 forms/biphasic.py on a column mesh from meshes/ (small-strain limit of the large-deformation
 model)."""
 
@@ -33,7 +33,7 @@ SIGMA0 = 1e-4 * H_A  # small strain
 
 
 def series(t_hat, terms=200):
-    """u(h, t) / (sigma0 h / H_A) for t_hat = H_A k t / h^2 (spec §6)."""
+    """u(h, t) / (sigma0 h / H_A) for t_hat = H_A k t / h^2 (docs/model.md §6)."""
     n = np.arange(terms)[:, None] + 0.5
     return 1 - 2 * np.sum(np.exp(-(n**2) * math.pi**2 * np.atleast_1d(t_hat)) / (n**2 * math.pi**2), axis=0)
 

@@ -133,7 +133,7 @@ def test_fit_rejects_parameters_the_model_lacks_and_long_protocols():
     with pytest.raises(ConfigError, match="material.model = 'neo-hookean' has no beta"):
         parse_scene(elastic_dict(480.0, {"data": "d.csv", "parameters": {"beta": CREEP_FIT["beta"]}}))
     data = creep_dict({}, {"data": "d.csv", "parameters": CREEP_FIT})
-    data["loading"]["protocol"] += [{"ramp_to_Pa": 0.0, "over_s": 0.5}, {"hold_s": 10.0}]
+    data["loading"]["protocol"] += [{"ramp_to_Pa": 10.0, "over_s": 0.5}, {"hold_s": 10.0}]
     with pytest.raises(ConfigError, match="a creep fit needs one ramp then one hold"):
         parse_scene(data)
     tense = elastic_dict(480.0, {"data": "d.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0,
@@ -163,9 +163,8 @@ def elastic_truth() -> np.ndarray:
 
 def test_elastic_fit_recovers_E_within_1_percent(tmp_path, elastic_truth):
     """Also the structure (a): the continuation, read at the true E, matches the direct solve
-    within 1e-3 Rp, the contact's penetration tolerance (measured 4.5e-4 Rp: the two differ in
-    the contact multiplier's history, the direct solve being seated at the real tare; 0.5% of L
-    at the smallest pressure, 0.06% at the largest)."""
+    within 1e-3 Rp (the two are seated at different tares, E being scaled out of the one
+    continuation)."""
     section = {"data": "data.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0, "bounds": [100.0, 3000.0]}}}
     measured = noisy(elastic_truth * RP_UM, seed=1)
     args = write_case(tmp_path, elastic_dict(300.0, section), "pressure_Pa,length_um", np.array(ELASTIC_PRESSURES),

@@ -13,10 +13,12 @@ import dolfinx_solver  # noqa: F401
 import dolfinx
 from dolfinx import fem
 
-from forms.contact import PipetteProfile, smooth_ramp, smooth_ramp_integral
+from aspiration.problem import pipette_profile
+from forms.contact import smooth_ramp, smooth_ramp_integral
 from forms.kinematics import deformation_gradient
 from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
 from forms.pressure_load import Seal, angle_of_point
+from meshes.pipette import PipetteWall
 
 MESH = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 1, 1)
 RF, RO = 0.15, 1.5
@@ -32,77 +34,82 @@ def point(r, z):
     return fem.Constant(MESH, np.array([r, z], dtype=float))
 
 
-def gap(r, z, outer_fillet=None) -> float:
-    return float(value(PipetteProfile(RF, RO, outer_fillet).gap(point(r, z))))
+WALL = PipetteWall(RO, RF, RF, 3.0)  # the default roundings: both 0.15 Rp, superellipse n = 3
+CIRCLE = PipetteWall(RO, RF, 0.2, 2.0)  # circular fillets
 
 
-ROF = 0.2  # an outer fillet (pipette.outer_corner_radius_um), centred at (RO - ROF, ROF)
+def profile(wall: PipetteWall):
+    return pipette_profile(wall, lambda v: v)
+
+
+def gap(r, z, wall: PipetteWall = WALL) -> float:
+    return float(value(profile(wall).gap(point(r, z))))
 
 
 @pytest.mark.parametrize(
     ("r", "z", "expected"),
     [
-        (1.3, -0.1, 0.1),  # below the end face
+        (1.25, -0.1, 0.1),  # below the end face, between the roundings
         (0.4, 0.8, 0.6),  # in the lumen, facing the bore
-        (1.0 + RF, -0.2, 0.2),  # below the fillet's end
-        (1.0 + RF - 0.3 * math.cos(math.pi / 4), RF - 0.3 * math.sin(math.pi / 4), 0.3 - RF),  # facing the fillet
-        (1.0 + RF - 0.1 * math.cos(math.pi / 4), RF - 0.1 * math.sin(math.pi / 4), 0.1 - RF),  # inside the glass
-        (1.02, 0.5, -0.02),  # inside the glass, behind the bore
+        (1.02, 0.8, -0.02),  # inside the glass, behind the bore
+        (RO + 0.1, 0.8, 0.1),  # beside the outside of the wall
     ],
 )
-def test_gap_is_the_signed_distance(r, z, expected):
-    assert gap(r, z) == pytest.approx(expected, abs=1e-12)
+@pytest.mark.parametrize("wall", [WALL, CIRCLE], ids=["n3", "circle"])
+def test_gap_is_the_distance_to_the_faces(r, z, expected, wall):
+    assert gap(r, z, wall) == pytest.approx(expected, abs=1e-12)
 
 
-@pytest.mark.parametrize(("r", "z"), [(1.0 + RF, -0.05), (1.0 + RF, 0.05), (0.9, RF), (1.05, RF)])
-@pytest.mark.parametrize("direction", [(1, 0), (0, 1)])
-def test_gap_and_normal_are_continuous_across_zones(r, z, direction):
-    h = 1e-7
+@pytest.mark.parametrize("edge", ["mouth", "outer"])
+def test_circular_fillet_gap_is_the_distance_to_the_circle(edge):
+    rounding = getattr(CIRCLE, edge)
+    (cr, cz), s = rounding.centre, rounding.size
+    for d, a in ((0.3, 0.25), (0.1, 0.6), (0.05, 0.9)):  # outside, and inside the glass (d < s)
+        angle = (math.pi + a * math.pi / 2) if edge == "mouth" else (2 * math.pi - a * math.pi / 2)
+        r, z = cr + d * math.cos(angle), cz + d * math.sin(angle)
+        assert gap(r, z, CIRCLE) == pytest.approx(d - s, abs=1e-12)
+
+
+@pytest.mark.parametrize("wall", [WALL, CIRCLE], ids=["n3", "circle"])
+def test_gap_vanishes_on_the_outline_with_a_unit_normal(wall):
+    """forms.contact's gap and meshes.pipette's outline describe the same wall."""
+    where = point(0.0, 0.0)
+    x = ufl.variable(where)
+    g = profile(wall).gap(x)
+    slope = ufl.sqrt(ufl.dot(ufl.diff(g, x), ufl.diff(g, x)))
+    for rounding in (wall.mouth, wall.outer):
+        for r, z in rounding.points(12)[1:-1]:
+            where.value[:] = (r, z)
+            assert float(value(g)) == pytest.approx(0.0, abs=1e-12)
+            assert float(value(slope)) == pytest.approx(1.0, abs=1e-10)
+
+
+def _curvature_jump(r, z, direction, wall, h=1e-4) -> float:
+    """|second difference of the gap just before minus just after (r, z)| along direction."""
     dr, dz = direction
-    below, above = gap(r - h * dr, z - h * dz), gap(r + h * dr, z + h * dz)
-    assert abs(above - below) < 3 * h
-    # the one-sided slopes agree: the normal does not jump
-    slope_lo = (below - gap(r - 2 * h * dr, z - 2 * h * dz)) / h
-    slope_hi = (gap(r + 2 * h * dr, z + 2 * h * dz) - above) / h
-    assert slope_lo == pytest.approx(slope_hi, abs=1e-4)
+    g = [gap(r + k * h * dr, z + k * h * dz, wall) for k in (-3, -2, -1, 1, 2, 3)]
+    return abs((g[0] - 2 * g[1] + g[2]) - (g[3] - 2 * g[4] + g[5])) / h**2
 
 
-@pytest.mark.parametrize(
-    ("r", "z", "expected"),
-    [
-        (RO + 0.1, 0.5, 0.1),  # beside the outer wall, above the fillet
-        (RO - ROF, -0.1, 0.1),  # below the fillet's end on the end face
-        (RO - ROF + 0.3 * math.cos(math.pi / 4), ROF - 0.3 * math.sin(math.pi / 4), 0.3 - ROF),  # facing it
-        (RO - ROF + 0.1 * math.cos(math.pi / 4), ROF - 0.1 * math.sin(math.pi / 4), 0.1 - ROF),  # inside the glass
-        (RO + 0.05, -0.05, math.hypot(ROF + 0.05, ROF + 0.05) - ROF),  # off the corner the sharp wall had
-        (1.0 + RF - 0.3 * math.cos(math.pi / 4), RF - 0.3 * math.sin(math.pi / 4), 0.3 - RF),  # mouth fillet as before
-        (1.3, -0.1, 0.1),
-    ],
-)
-def test_gap_with_an_outer_fillet_is_the_signed_distance(r, z, expected):
-    assert gap(r, z, ROF) == pytest.approx(expected, abs=1e-12)
+@pytest.mark.parametrize("junction", ["bore", "end face"])
+def test_superellipse_rounding_has_no_curvature_jump(junction):
+    """Along the glass, across the rounding's junction with a face: n = 3 is curvature-continuous,
+    the circle's curvature jumps by 1/rf (what stalls Newton, docs/robustness.md)."""
+    for wall, continuous in ((WALL, True), (CIRCLE, False)):
+        (cr, cz), s = wall.mouth.centre, wall.mouth.size
+        point_, direction = ((1.0, cz), (0.0, 1.0)) if junction == "bore" else ((cr, 0.0), (1.0, 0.0))
+        jump = _curvature_jump(*point_, direction, wall)
+        assert jump < 0.1 / s if continuous else jump == pytest.approx(1 / s, rel=0.05)
 
 
-@pytest.mark.parametrize(("r", "z"), [(RO - ROF, -0.05), (RO - ROF, 0.05), (RO + 0.05, ROF), (RO - 0.05, ROF)])
-@pytest.mark.parametrize("direction", [(1, 0), (0, 1)])
-def test_outer_fillet_gap_and_normal_are_continuous_across_zones(r, z, direction):
-    h = 1e-7
-    dr, dz = direction
-    below, above = gap(r - h * dr, z - h * dz, ROF), gap(r + h * dr, z + h * dz, ROF)
-    assert abs(above - below) < 3 * h
-    slope_lo = (below - gap(r - 2 * h * dr, z - 2 * h * dz, ROF)) / h
-    slope_hi = (gap(r + 2 * h * dr, z + 2 * h * dz, ROF) - above) / h
-    assert slope_lo == pytest.approx(slope_hi, abs=1e-4)
-
-
-def test_sharp_outer_corner_is_the_spec_profile():
-    """No outer fillet: the same UFL expression as the spec's wall (nothing added to the default)."""
-    x = point(1.7, -0.1)
-    r, z = x[0], x[1]
-    spec = ufl.conditional(ufl.And(ufl.lt(r, 1 + RF), ufl.lt(z, RF)),
-                           ufl.sqrt((r - (1 + RF)) ** 2 + (z - RF) ** 2) - RF,
-                           ufl.max_value(ufl.max_value(-z, 1 - r), r - RO))
-    assert PipetteProfile(RF, RO).gap(x) == spec
+@pytest.mark.parametrize("exponent", [2.0, 3.0, 4.0])
+def test_rounding_matches_the_circular_fillet_at_its_apex(exponent):
+    wall = PipetteWall(RO, RF, RF, exponent)
+    (cr, cz), s = wall.mouth.centre, wall.mouth.size
+    apex_circle = (1 + RF - RF / math.sqrt(2), RF - RF / math.sqrt(2))
+    assert gap(*apex_circle, wall) == pytest.approx(0.0, abs=1e-12)
+    deviation = wall.distance(PipetteWall(RO, RF, RF, 2.0).mouth.points(400)).max()
+    assert deviation < (0.021 * RF if exponent <= 3 else 0.03 * RF)
 
 
 @pytest.mark.parametrize("band", [0.1, 1e-3])
@@ -221,7 +228,7 @@ def test_log_volumetric_constraint_is_S5_when_incompressible():
 
 
 def test_default_volumetric_energy_is_literally_S4():
-    """The default builds the same UFL expressions as the spec's (S4) mixed form."""
+    """The default builds the same UFL expressions as the study's (S4) mixed form."""
     F, p, b = fem.Constant(MESH, np.eye(3) * 1.1), fem.Constant(MESH, 0.2), fem.Constant(MESH, 0.5)
     mat = NeoHookean(1.0, b)
     J = ufl.det(F)

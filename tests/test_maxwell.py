@@ -1,5 +1,5 @@
 """Homogeneous checks of the Maxwell mode (S7) and its stress update (forms/maxwell.py):
-start-up of simple shear and step-shear relaxation against spec §6, the order of the time
+start-up of simple shear and step-shear relaxation against docs/model.md §6, the order of the time
 integration, and incremental objectivity under a 90-degree rotation within one step."""
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ import yaml
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, main
 from aspiration.config import parse_scene
+from aspiration.geometry import pipette_wall
 from aspiration.outline import pipette_outline
 from aspiration.plots import _pipette_wall_um
 from conftest import EXAMPLES, scene_dict
@@ -53,6 +54,7 @@ def test_sigterm_stops_the_run_and_keeps_the_finished_states(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert summary["converged_states"] == len(rows)
+    assert summary["field_times"][-1] == pytest.approx(float(rows[-1]["time_s"]))  # the last state, for ParaView
 
 
 def test_progress_line_per_state_and_quiet_under_q(tmp_path, capfd):
@@ -69,15 +71,22 @@ def test_progress_line_per_state_and_quiet_under_q(tmp_path, capfd):
     assert captured.err.strip() == "" and "ETA" not in captured.out
 
 
-def test_outline_draws_the_outer_fillet_as_the_contact_sees_it():
-    """pipette.csv/vtk and the plots' wall follow pipette.outer_corner_radius_um (forms.contact)."""
-    scene = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.625))
-    rp, ro, rof = 2.5, 3.75, 0.625
-    points = pipette_outline(scene.pipette)
-    assert (ro - rof, 0.0) in points and (ro, rof) in points and (ro, 0.0) not in points
-    arc = np.array([p for p in points if p[0] >= ro - rof and p[1] <= rof])
-    assert len(arc) > 8
-    assert np.hypot(arc[:, 0] - (ro - rof), arc[:, 1] - rof) == pytest.approx(rof, rel=1e-12)
+def test_outline_draws_the_roundings_as_the_contact_sees_them():
+    """pipette.csv/vtk and the plots' wall follow the wall's roundings (meshes.pipette, the
+    profile forms.contact's gap describes): every point on a rounding is on its superellipse,
+    and the roundings meet the bore, the end face and the outside exactly."""
+    scene = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.4))
+    rp, ro = 2.5, 3.75
+    points = np.array(pipette_outline(scene.pipette))
+    wall = pipette_wall(scene)
+    for edge in (wall.mouth, wall.outer):
+        (cr, cz), s, n = edge.centre, edge.size, edge.exponent
+        beside = edge.toward_r * (points[:, 0] / rp - cr) >= -1e-12  # between its two faces
+        near = points[beside & (np.abs(points[:, 0] / rp - cr) <= s) & (points[:, 1] / rp <= cz + 1e-12)]
+        assert len(near) > 8
+        p, q = np.abs(near[:, 0] / rp - cr), np.abs(near[:, 1] / rp - cz)
+        assert (p**n + q**n) ** (1 / n) == pytest.approx(s, rel=1e-9)
+    assert points[:, 0].min() == rp and points[:, 0].max() == ro and points[:, 1].min() == 0.0
     summary = {"inputs": scene.model_dump(mode="json"), "scales": {"Rp_um": rp}}
-    wall = _pipette_wall_um(summary)
-    assert np.allclose(wall[1:-1], np.array(points[1:-1])) and math.isclose(wall[-1, 0], ro)
+    drawn = _pipette_wall_um(summary)
+    assert np.allclose(drawn[1:-1], points[1:-1]) and math.isclose(drawn[-1, 0], ro)

@@ -101,12 +101,19 @@ def test_other_fields_and_times_and_the_matplotlib_fallback(two_runs, monkeypatc
     assert main(["plot", str(directory), "--field", "contact_pressure_Pa"]) == 0
 
 
-@pytest.mark.parametrize("argv", [["--field", "strain_Pa"], ["--field", "cauchy_stress_Pa.xy"], ["--times", "7"]])
-def test_a_field_or_time_not_in_the_file_is_one_line(two_runs, capsys, argv):
+@pytest.mark.parametrize("argv", [["--field", "strain_Pa"], ["--field", "cauchy_stress_Pa.xy"], ["--times", "7"],
+                                  ["--field", "fluid_pressure_Pa"], ["--times", "0", "9"]])
+def test_a_field_or_time_not_in_the_file_is_one_line_and_writes_nothing(two_runs, tmp_path, capsys, argv):
+    """Every argument is checked against the results before length.png or shapes.png is written."""
+    directory = tmp_path / "results"
+    shutil.copytree(two_runs[0], directory)
+    for png in directory.glob("*.png"):
+        png.unlink()
     capsys.readouterr()
-    assert main(["plot", str(two_runs[0]), *argv]) == EXIT_BAD_INPUT
+    assert main(["plot", str(directory), *argv]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and argv[1] in err[0]
+    assert len(err) == 1 and argv[-1] in err[0]
+    assert list(directory.glob("*.png")) == []
 
 
 def test_no_fields_gives_length_png_and_a_notice(two_runs, tmp_path, capsys):
@@ -121,8 +128,8 @@ def test_no_fields_gives_length_png_and_a_notice(two_runs, tmp_path, capsys):
 
 
 def test_default_states():
-    protocol = {"loading": {"protocol": [{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 20.0},
-                                         {"ramp_to_Pa": 0.0, "over_s": 0.5}, {"hold_s": 10.0}]}}
+    protocol = {"loading": {"protocol": [{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 20.0},
+                                         {"ramp_to_Pa": 10.0, "over_s": 0.5}, {"hold_s": 10.0}]}}
     assert default_times([0.0, 0.5, 5.0, 20.5, 21.0, 31.0], protocol) == [0.0, 0.5, 20.5]
     assert default_times([0.0, 0.5, 5.0], protocol) == [0.0, 0.5, 5.0]  # stopped in the hold: its last
     equilibria = {"loading": {"pressures_Pa": [50, 100, 200, 362, 500]}}

@@ -120,13 +120,13 @@ def _surface_integrals(scene_changes: dict) -> tuple[str, str, int]:
 
 
 def test_off_by_default_adds_nothing_to_the_forms():
-    """The default (gamma = 0) builds the spec's residual: the same signature as an explicit 0,
+    """The default (gamma = 0) builds the study's residual: the same signature as an explicit 0,
     whose surface integrals are suction and contact on the contact surface only; the tension
     adds its own (one per surface tag: contact and free surface) only when it is on."""
     default, explicit_zero, on = (_surface_integrals(c) for c in (
         {}, {"material__cortical_tension_N_per_m": 0.0}, {"material__cortical_tension_N_per_m": 1e-4}))
     assert default == explicit_zero
-    assert default[2] == 2  # the spec's model: contact and suction (cf. aspiration.problem)
+    assert default[2] == 2  # the study's model: contact and suction (cf. aspiration.problem)
     assert on[0] != default[0] and on[2] == default[2] + 2
 
 

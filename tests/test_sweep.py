@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK
+from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from aspiration.config import ConfigError, load_scene
 from aspiration.sweep import (
     SWEEP_CSV,
@@ -247,3 +247,20 @@ def test_viscoelastic_sweep_reports_the_jump_creep_and_lengths_in_time(tmp_path)
         assert lengths == sorted(lengths) and float(row["final_length_over_Rp"]) == lengths[-1]  # creep
         assert float(row["jump_over_Rp"]) == lengths[0] and 0 < float(row["creep_time_63_s"]) < 4.0
     assert float(stiff["jump_over_Rp"]) < 0.85 * float(soft["jump_over_Rp"])
+
+
+def test_a_sweep_with_failed_rows_exits_non_zero_on_every_run(tmp_path):
+    """Issue 14: a rerun with nothing left to do still says that sweep.csv holds a failed scene
+    (and --retry-failed is what reruns it)."""
+    path = write_sweep(tmp_path, grid=None, scenes=[{}, {"solver.newton.max_iterations": 1}])  # cannot seat
+    out = tmp_path / "out"
+    first = subprocess.run(sweep_command(path, out), env=environment(), cwd=ROOT, capture_output=True, text=True,
+                           timeout=300)
+    assert first.returncode == EXIT_FAILED, first.stderr
+    assert sorted(r["status"] for r in rows_of(out)) == ["completed", "failed"]
+    assert (out / "sweep.png").stat().st_size > 10_000  # every scene's L/Rp against dp/E, the failed one too
+    again = subprocess.run(sweep_command(path, out), env=environment(), cwd=ROOT, capture_output=True, text=True,
+                           timeout=300)
+    assert "2 already in" in again.stderr and "0 to run" in again.stderr
+    assert again.returncode == EXIT_FAILED, again.stderr
+    assert "did not complete" in again.stderr.splitlines()[-1] and "--retry-failed" in again.stderr

@@ -1,4 +1,4 @@
-"""Spec §6: the pressurised thick incompressible neo-Hookean sphere, B/A = 2.
+"""docs/model.md §6: the pressurised thick incompressible neo-Hookean sphere, B/A = 2.
 
 The mixed u-p forms (neo-Hookean stress power, the incompressibility constraint and the
 follower pressure) reproduce the closed-form P(lambda_a): under pressure control up to near the
@@ -90,7 +90,7 @@ class Sphere:
         integral is negative, N pointing to the centre.
         """
         held = self.pressure.value.copy()
-        forms = self.displacement_control.problem.F
+        forms = self.displacement_control.residual_form
         r = []
         for value in (0.0, 1.0):
             self.pressure.value = value

@@ -41,17 +41,68 @@ def test_large_aspiration_beyond_dp_over_E_of_one(tmp_path):
     L, result = lengths(tmp_path, loading__pressures_Pa=[0.25 * E, 0.5 * E, 0.75 * E, 1.0 * E])
     assert L[-1] > 1.3
     assert np.all(np.diff(L) > 0)
-    assert max(s.penetration for s in result.states) < 1e-3
+    assert max(s.penetration for s in result.states) < 2.5e-3
+
+
+def _solved(pressures_Pa, **changes):
+    """The run object of the example after continuing through pressures_Pa (no files)."""
+    from aspiration.driver import AspirationRun, Equilibrium
+    from aspiration.geometry import build_geometry
+    from aspiration.problem import build_problem
+
+    scene = parse_scene(scene_dict(output__fields=False, loading__pressures_Pa=pressures_Pa, **changes))
+    problem = build_problem(scene, build_geometry(scene))
+    run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
+    run.seat()
+    run.load()
+    return run
+
+
+def test_one_step_and_five_agree():
+    """L depends on the load only: 362 Pa in one step and in five agree to 1e-6 relative
+    (measured 4e-13)."""
+    one = _solved([362.0]).states[-1].length
+    five = _solved([72.4, 144.8, 217.2, 289.6, 362.0]).states[-1].length
+    assert abs(one - five) < 1e-6 * five
+
+
+def test_the_seal_inside_the_contact_does_not_move_L():
+    """Moving the seal by up to 10 deg inside the sealed arc and re-solving changes L by less
+    than 1e-5 relative (measured below 1e-12): the suction acts on the free surface only."""
+    import math
+
+    run = _solved([362.0])
+    eq, knobs = run.eq, run.problem.knobs
+    base, half = float(knobs.seal_angle.value), float(knobs.seal_half_width.value)
+    length = eq.tip() - run.tare_tip
+    first, _, last = eq.contact.arc(eq.sealed * float(knobs.suction.value) + eq.band)
+    moved = 0
+    for shift in (-10.0, -5.0, 5.0, 10.0):
+        angle = base + math.radians(shift)
+        if not (first <= angle - half and angle + half <= last):
+            continue
+        knobs.seal_angle.value = angle
+        assert eq.loading.solve().converged
+        assert abs(eq.tip() - run.tare_tip - length) < 1e-5 * length
+        moved += 1
+    assert moved >= 2
+
+
+def test_an_elastic_cell_retraces_its_loading_curve(tmp_path):
+    """Unloading in the equilibrium runs: 100, 200, 362, 200, 100 and back to the 10 Pa tare; L on
+    the way down equals L on the way up within 1e-4 relative, and L is 0 at the tare again."""
+    L, _ = lengths(tmp_path, loading__pressures_Pa=[100.0, 200.0, 362.0, 200.0, 100.0, 10.0])
+    assert L[3] == pytest.approx(L[1], rel=1e-4) and L[4] == pytest.approx(L[0], rel=1e-4)
+    assert abs(L[5]) < 1e-5
 
 
 def test_seating_regularisation_vanishes_from_L(tmp_path):
-    """The spring and the soft penalty used for seating leave no trace: two different
-    seating ladders give the same L/Rp to 1e-4."""
+    """The spring used for seating leaves no trace: two different seating ladders give the same
+    L/Rp to 1e-6 (the tare is solved without it)."""
     common = {"mesh__mouth_size_over_Rp": 0.08, "loading__pressures_Pa": [100.0, 240.0]}
     default, _ = lengths(tmp_path / "a", **common)
-    other, _ = lengths(tmp_path / "b", **common, solver__seating={"spring_E_per_Rp": [1.0, 1e-2, 1e-5],
-                                                                   "soft_penalty_E_per_Rp": 30.0})
-    assert np.max(np.abs(default - other)) < 1e-4
+    other, _ = lengths(tmp_path / "b", **common, solver__seating={"spring_E_per_Rp": [1.0, 1e-2, 1e-5]})
+    assert np.max(np.abs(default - other)) < 1e-6
 
 
 @pytest.mark.parametrize("element", ["quadrilateral", "triangle"])

@@ -19,7 +19,7 @@ COARSE = {"mesh__mouth_size_over_Rp": 0.07, "mesh__bulk_size_over_Rp": 0.7, "out
 def viscoelastic(beta, relaxation_s, protocol, **changes):
     material = {"model": "viscoelastic", "youngs_modulus_Pa": E, "poissons_ratio": NU, "beta": beta,
                 "relaxation_time_s": relaxation_s}
-    return scene_dict(material=material, loading__pressures_Pa=None, loading__protocol=protocol, **COARSE, **changes)
+    return scene_dict(material=material, loading__pressures_Pa=None, loading__protocol=protocol, **{**COARSE, **changes})
 
 
 def run(tmp_path, data):
@@ -36,7 +36,7 @@ def elastic_length(tmp_path, pressure_Pa, youngs=E, nu=NU):
 
 def test_long_time_limit_is_the_elastic_equilibrium(tmp_path):
     """t >> lambda: the Maxwell mode has relaxed and (S4) alone remains, within 0.2%."""
-    protocol = [{"ramp_to_Pa": 150.0, "over_s": 0.5}, {"hold_s": 30.0}]
+    protocol = [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.5}, {"hold_s": 30.0}]
     creep = run(tmp_path / "ve", viscoelastic(1.0, 1.0, protocol)).states[-1].length
     assert creep == pytest.approx(elastic_length(tmp_path / "el", TARE + 150.0), rel=2e-3)
 
@@ -45,7 +45,7 @@ def test_fast_ramp_jump_is_elastic_with_shear_modulus_one_plus_beta(tmp_path):
     """over_s << lambda at small dp/E: the jump is the elastic response with shear modulus
     (1 + beta) G and the same bulk modulus kappa, within 2%."""
     beta = 1.5
-    result = run(tmp_path / "ve", viscoelastic(beta, 1000.0, [{"ramp_to_Pa": JUMP_PA, "over_s": 0.05}]))
+    result = run(tmp_path / "ve", viscoelastic(beta, 1000.0, [{"ramp_to_Pa": TARE + JUMP_PA, "over_s": 0.05}]))
     G, kappa = E / (2 * (1 + NU)), E / (3 * (1 - 2 * NU))
     G_fast = (1 + beta) * G
     E_fast = 9 * kappa * G_fast / (3 * kappa + G_fast)
@@ -55,11 +55,13 @@ def test_fast_ramp_jump_is_elastic_with_shear_modulus_one_plus_beta(tmp_path):
 
 
 def test_release_recovers_the_tare_shape(tmp_path):
-    """After the suction is released, a hold of 10 lambda brings L back within 1e-3 Rp."""
-    lam = 1.0
-    protocol = [{"ramp_to_Pa": 200.0, "over_s": 0.5}, {"hold_s": 3.0}, {"ramp_to_Pa": 0.0, "over_s": 0.5},
-                {"hold_s": 10 * lam}]
-    result = run(tmp_path, viscoelastic(1.0, lam, protocol))
+    """After the suction is released, L recovers with the solid's retardation time
+    lambda (1 + beta) (a standard linear solid under load control): a hold of 10 of those brings
+    it back within 1e-3 Rp."""
+    lam, beta = 1.0, 1.0
+    protocol = [{"ramp_to_Pa": TARE + 200.0, "over_s": 0.5}, {"hold_s": 3.0}, {"ramp_to_Pa": TARE, "over_s": 0.5},
+                {"hold_s": 10 * lam * (1 + beta)}]
+    result = run(tmp_path, viscoelastic(beta, lam, protocol))
     lengths = np.array([s.length for s in result.states])
     assert lengths.max() > 0.3
     assert abs(lengths[-1]) < 1e-3
@@ -67,18 +69,17 @@ def test_release_recovers_the_tare_shape(tmp_path):
 
 def test_time_integration_converges_at_second_order_on_the_scene(tmp_path):
     """Fixed steps dt, dt/2, dt/4 on the aspiration scene (lambda = 2 s, fast creep): L at the
-    end of the hold converges at order 2 (within 0.2). A plain penalty keeps the contact path
-    independent, so the only step dependence left is the time integration. Quads: on the
-    triangles at mouth 0.07 the contact noise on L (about 2e-6 Rp) is the size of the dt/4
+    end of the hold converges at order 2 (within 0.2). The contact is path independent, so the
+    only step dependence left is the time integration. Quads at mouth 0.05: on coarser meshes the
+    seal's place at the edge of the contact arc moves L by about 1e-5, the size of the dt/4
     difference. (On
     examples/creep.yaml itself the time error at the end of a 20 s hold is below 5e-5 Rp even
     with dt = lambda / 2, under the contact's noise floor, so the order cannot be read there.)"""
-    protocol = [{"ramp_to_Pa": 120.0, "over_s": 1.0}, {"hold_s": 4.0}]
+    protocol = [{"ramp_to_Pa": TARE + 120.0, "over_s": 1.0}, {"hold_s": 4.0}]
     ends = []
     for dt in (0.5, 0.25, 0.125):
         data = viscoelastic(1.0, 2.0, protocol, solver__time_stepping={"fixed_step_s": dt},
-                            solver__contact={"augmented": False, "max_penetration_over_Rp": 0.01},
-                            mesh__element="quadrilateral")
+                            mesh__element="quadrilateral", mesh__mouth_size_over_Rp=0.05)
         ends.append(run(tmp_path / str(dt), data).states[-1].length)
     coarse, medium, fine = ends
     order = np.log2(abs(coarse - medium) / abs(medium - fine))
@@ -93,7 +94,7 @@ def test_default_stepping_is_within_half_a_percent_of_refined(tmp_path):
     from conftest import EXAMPLES
 
     base = yaml.safe_load((EXAMPLES / "creep.yaml").read_text())
-    base["loading"]["protocol"] = [{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 60.0}]
+    base["loading"]["protocol"] = [{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 60.0}]
     base["output"] = {"fields": False}
     curves = []
     for name, tol in (("default", None), ("refined", 1e-5)):

@@ -19,6 +19,7 @@ import pytest
 from aspiration.config import parse_scene
 from aspiration.run import run_scene
 from conftest import scene_dict
+from aspiration.geometry import pipette_wall
 from meshes.cell import place_cell
 
 PRESSURES_PA = [60.0, 120.0]
@@ -73,7 +74,7 @@ def test_mesh_is_the_quadratic_cell_in_um(run):
 
     # in um: the undeformed sphere (units of Rp inside the solver) scaled by Rp
     rp = scene.pipette.inner_radius_um
-    place = place_cell(scene.cell.diameter_um / 2 / rp, scene.pipette.corner_um / rp)
+    place = place_cell(scene.cell.diameter_um / 2 / rp, pipette_wall(scene))
     rc_um, zc_um = place.cell_radius * rp, place.centre_z * rp
     assert np.all(x[:, 0] >= 0.0)
     assert np.all(np.hypot(x[:, 0], x[:, 1] - zc_um) <= rc_um * (1 + 1e-12))
@@ -146,15 +147,17 @@ def test_tip_displacement_is_the_reported_length(run):
     lengths = [(u - uz[0]) / rp for u in uz]
     assert lengths[0] == 0.0 and lengths[-1] > 0.1
     for k in (1, 2):
-        # summary.json keeps full precision; aspiration.csv has 10 significant digits
-        assert lengths[k] == pytest.approx(equilibria[k - 1]["length_over_Rp"], rel=1e-12, abs=1e-14)
+        # summary.json keeps 12 significant digits; aspiration.csv has 10
+        assert lengths[k] == pytest.approx(equilibria[k - 1]["length_over_Rp"], rel=1e-11, abs=1e-14)
         assert lengths[k] == pytest.approx(float(rows[k]["length_over_Rp"]), rel=1e-9)
 
 
 def test_pipette_outline_files(run):
     scene, out = run
-    rp, rf = scene.pipette.inner_radius_um, scene.pipette.corner_um
+    rp = scene.pipette.inner_radius_um
     ro = rp + scene.pipette.wall_um
+    mouth = pipette_wall(scene).mouth
+    (cr, cz), s, n = (mouth.centre[0] * rp, mouth.centre[1] * rp), mouth.size * rp, mouth.exponent
     with (out / "pipette.csv").open() as f:
         reader = csv.reader(f)
         assert next(reader) == ["r_um", "z_um"]
@@ -162,17 +165,19 @@ def test_pipette_outline_files(run):
     assert np.array_equal(points[0], points[-1])  # closed
     assert points[:, 0].min() == rp and points[:, 0].max() == ro
     assert points[:, 1].min() == 0.0 and points[:, 1].max() == pytest.approx(4 * rp)
-    assert [rp, rf] in points.tolist() and [rp + rf, 0.0] in points.tolist()  # the fillet's ends
-    fillet = points[(points[:, 0] <= rp + rf) & (points[:, 1] <= rf)]
-    assert len(fillet) > 8
-    assert np.hypot(fillet[:, 0] - (rp + rf), fillet[:, 1] - rf) == pytest.approx(rf, rel=1e-12)
+    assert [rp, cz] in points.tolist() and [cr, 0.0] in points.tolist()  # the rounding's ends
+    rounding = points[(points[:, 0] <= cr) & (points[:, 1] <= cz)]
+    assert len(rounding) > 8
+    p, q = cr - rounding[:, 0], cz - rounding[:, 1]
+    assert (p**n + q**n) ** (1 / n) == pytest.approx(s, rel=1e-9)
     assert np.all(points[:, 0] >= rp) and np.all(points[:, 1] >= 0.0)  # the wall is r >= Rp, z >= 0
 
-    # the undeformed cell touches the fillet without entering the wall
+    # the undeformed cell touches the rounding without entering the wall
     with h5py.File(out / "fields.h5", "r") as h5:
         x = h5["Mesh/mesh/geometry"][...]
-    gap = np.hypot(x[:, 0] - (rp + rf), x[:, 1] - rf) - rf
-    assert gap.min() == pytest.approx(0.0, abs=1e-9 * rp)
+    near = x[np.hypot(x[:, 0] - cr, x[:, 1] - cz) < 2 * s]
+    assert pipette_wall(scene).distance(near / rp).min() == pytest.approx(0.0, abs=1e-6)
+    assert np.all((near[:, 0] < rp) | (near[:, 1] < 0) | (np.hypot(cr - near[:, 0], cz - near[:, 1]) > s))
 
     lines = (out / "pipette.vtk").read_text().splitlines()
     assert lines[0] == "# vtk DataFile Version 3.0" and lines[2:4] == ["ASCII", "DATASET POLYDATA"]

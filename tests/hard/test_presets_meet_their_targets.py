@@ -14,8 +14,8 @@ from conftest import EXAMPLES
 
 SHORTENED = {  # example: (protocol or pressures, sample times)
     "elastic": ({"pressures_Pa": [50.0, 200.0, 362.0]}, None),
-    "creep": ({"protocol": [{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 30.0}]}, [0.5, 10.0, 30.5]),
-    "biphasic": ({"protocol": [{"ramp_to_Pa": 362.0, "over_s": 0.5}, {"hold_s": 5.0}]}, [0.5, 1.0, 5.5]),
+    "creep": ({"protocol": [{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 30.0}]}, [0.5, 10.0, 30.5]),
+    "biphasic": ({"protocol": [{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 5.0}]}, [0.5, 1.0, 5.5]),
 }
 
 

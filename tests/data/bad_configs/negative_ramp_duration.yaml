@@ -5,8 +5,8 @@ material: {model: viscoelastic, youngs_modulus_Pa: 480.0, poissons_ratio: 0.4, b
 loading:
   tare_pressure_Pa: 10.0
   protocol:
-    - {ramp_to_Pa: 362.0, over_s: -0.5}
+    - {ramp_to_Pa: 372.0, over_s: -0.5}
     - {hold_s: 180.0}
-    - {ramp_to_Pa: 0.0, over_s: 0.5}
+    - {ramp_to_Pa: 10.0, over_s: 0.5}
     - {hold_s: 120.0}
 output: {directory: results/creep}

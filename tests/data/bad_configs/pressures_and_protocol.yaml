@@ -6,8 +6,8 @@ loading:
   tare_pressure_Pa: 10.0
   pressures_Pa: [50, 100]
   protocol:
-    - {ramp_to_Pa: 362.0, over_s: 0.5}
+    - {ramp_to_Pa: 372.0, over_s: 0.5}
     - {hold_s: 180.0}
-    - {ramp_to_Pa: 0.0, over_s: 0.5}
+    - {ramp_to_Pa: 10.0, over_s: 0.5}
     - {hold_s: 120.0}
 output: {directory: results/creep}

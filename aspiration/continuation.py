@@ -1,0 +1,39 @@
+"""Equilibria: the suction is continued toward each requested pressure at frozen time.
+
+`StepController` (aspiration.stepping) proposes the increment in dp/E from the Newton effort of
+the last steps, cuts back after a failure and never steps past a requested pressure. Pressures
+may come in any order: a decreasing target is continued downward (unloading).
+"""
+
+from __future__ import annotations
+
+import math
+
+from aspiration.driver import AspirationRun, newton_effort
+from aspiration.stepping import StepController
+
+
+def continue_through(run: AspirationRun, pressures_Pa: list[float]) -> None:
+    """Continue through the requested pressures (Pa) in order, one controller for the run."""
+    controller = StepController.start(run.scene.solver.stepping)
+    for target_Pa in pressures_Pa:
+        continue_to(run, run.scales.stress(target_Pa), controller)
+
+
+def continue_to(run: AspirationRun, target: float, controller: StepController) -> None:
+    """Continue the suction to target (nondimensional) at frozen time."""
+    knobs, sc = run.problem.knobs, run.scales
+    while True:
+        current = float(knobs.suction.value)
+        remaining = sc.to_over_E(target - current)
+        if abs(remaining) < 1e-14:
+            return
+        increment = controller.propose(remaining)
+        new = target if abs(increment) == abs(remaining) else current + sc.from_E(increment)
+        ok, reports = run.advance(current, new, lambda s=new: setattr(knobs.suction, "value", s))
+        if not ok:
+            run.failed(controller, increment, f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa",
+                       reports)
+            continue
+        controller.succeeded(newton_effort(reports))
+        run.record(reports, requested=math.isclose(new, target, rel_tol=1e-12))

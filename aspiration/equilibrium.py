@@ -1,0 +1,120 @@
+"""One equilibrium at the current knobs: Newton, then the checks a converged state must pass.
+
+- Lost contact: a cell under suction cannot float free. A loading solve that ends without
+  contact found the spurious rigid-motion branch (a fast release can overshoot out of the
+  mouth), so it failed.
+- Folds: a state whose surface crosses itself (the lip tucks the surface layer under itself, a
+  crease) has the cell passing through itself, which the model without self-contact cannot
+  exclude otherwise: it failed too.
+- The seal (forms.pressure_load): the suction acts on the free surface on the lumen side of the
+  seal, and fades out where the cell is pressed on the glass harder than the suction pulls
+  (`sealed_over_suction`): in that sealed arc the glass carries the whole normal traction. So the seal's band must lie in that
+  arc, and then where does not matter (moving it there changes L by 1e-8, docs/robustness.md).
+  A state solved with the band outside is re-solved with the seal at the arc's centroid.
+- Penetration: the penalty's penetration t h / (penalty_factor G) is reported per state in the
+  CSV; above `solver.contact.max_penetration_over_Rp` the run warns once.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import replace
+
+from aspiration.config import Scene
+from aspiration.newton import NewtonReport, NewtonSolver
+from aspiration.problem import AspirationProblem
+from aspiration.quantities import ContactState, FluidOutflow, MaxStretch, SurfaceFolds, TipDisplacement, VolumeChange
+
+log = logging.getLogger("aspiration")
+
+MAX_SEAL_RESOLVES = 4
+
+
+class Equilibrium:
+    """Solves for one equilibrium at the current knobs, with the acceptance checks above."""
+
+    def __init__(self, problem: AspirationProblem, scene: Scene, jit_options: dict | None = None):
+        self.problem = problem
+        self.scene = scene
+        settings, lin = scene.solver.newton, scene.solver.linear_solver
+        self.loading = NewtonSolver(problem.residual, problem.w, problem.bcs, prefix="aspiration_load_",
+                                    settings=settings, linear_solver=lin, jit_options=jit_options)
+        self.seating = NewtonSolver(problem.seating_residual, problem.w, problem.bcs, prefix="aspiration_seat_",
+                                    settings=settings, linear_solver=lin, jit_options=jit_options)
+        self.contact = ContactState(problem)
+        self.folds = SurfaceFolds(problem)
+        self.tip = TipDisplacement(problem)
+        self.volume = VolumeChange(problem)
+        self.stretch = MaxStretch(problem)
+        self.outflow = FluidOutflow(problem) if problem.fluid_outflow is not None else None
+        self.max_penetration = scene.solver.contact.max_penetration_over_Rp
+        self.sealed = scene.solver.contact.sealed_over_suction
+        self.band = float(problem.contact.smoothing.value)
+        self.warned_penetration = False
+
+    def solve(self, solver: NewtonSolver | None = None, *, seating: bool = False) -> tuple[bool, list[NewtonReport]]:
+        """Newton, then the contact and seal checks; False leaves the start state intact.
+        While seating the cell may not touch yet, and the seal only shapes the path."""
+        solver = solver or self.loading
+        problem = self.problem
+        start = problem.w.x.array.copy()
+        seal = problem.knobs.seal_angle
+        saved_seal = float(seal.value)
+        reports: list[NewtonReport] = []
+        for resolve in range(MAX_SEAL_RESOLVES + 1):
+            report = solver.solve()
+            reports.append(report)
+            if not report.converged:
+                break
+            self.contact.update()
+            arc = self.contact.arc()
+            if arc is None and not seating:
+                reports[-1] = replace(report, converged=False, reason="lost contact with the pipette")
+                solver.reject()
+                break
+            if self.folds():
+                reports[-1] = replace(report, converged=False, reason="the surface folds under the lip (a crease)")
+                solver.reject()
+                break
+            settled = arc is None or seating or resolve == MAX_SEAL_RESOLVES
+            sealed = self.contact.arc(self.sealed * float(problem.knobs.suction.value) + self.band)
+            if settled or not self._move_seal(sealed or arc):
+                if resolve == MAX_SEAL_RESOLVES:  # an arc narrower than the band: its edges only
+                    log.debug("the seal did not settle on the sealed arc; kept at %.2f deg",
+                              math.degrees(float(seal.value)))
+                if not seating:
+                    self._check_penetration()
+                return True, reports
+            log.debug("re-solving with the seal at %.2f deg", math.degrees(float(seal.value)))
+        problem.w.x.array[:] = start
+        problem.w.x.scatter_forward()
+        seal.value = saved_seal
+        return False, reports
+
+    def _move_seal(self, arc: tuple[float, float, float]) -> bool:
+        """If the seal band the state was solved with is not inside the arc, move the seal to the
+        arc's centroid (band inside; an arc narrower than the band gets it centred): True if moved."""
+        first, centroid, last = arc
+        knobs = self.problem.knobs
+        used, half = float(knobs.seal_angle.value), float(knobs.seal_half_width.value)
+        if first <= used - half and used + half <= last:
+            return False
+        new = min(max(centroid, first + half), last - half) if last - first >= 2 * half else 0.5 * (first + last)
+        knobs.seal_angle.value = new
+        return abs(new - used) > 1e-6
+
+    def _check_penetration(self) -> None:
+        penetration = self.contact.max_penetration()
+        if penetration > self.max_penetration and not self.warned_penetration:
+            log.warning("penetration %.2e Rp exceeds solver.contact.max_penetration_over_Rp = %.1e (the CSV has it "
+                        "per state): refine the mouth or raise solver.contact.penalty_factor", penetration,
+                        self.max_penetration)
+            self.warned_penetration = True
+
+    def seal_radius(self) -> float:
+        """Radius of the seal's point on the glass: where its ray from the mouth rounding's centre
+        meets the wall (seal angles are measured from 225 deg)."""
+        wall = self.problem.geometry.wall
+        angle = math.radians(225.0) + float(self.problem.knobs.seal_angle.value)
+        return wall.ray_hit(wall.mouth.centre, angle)[0]

@@ -1,0 +1,3 @@
+# Wrong: nothing but comments
+
+# cell: {diameter_um: 13.7}

@@ -1,0 +1,2 @@
+# Hostile: an alias inside its own anchor, a structure that contains itself
+cell: &c {diameter_um: *c}

@@ -1,0 +1,3 @@
+# Wrong: a list as a mapping key
+? [cell, pipette]
+: 1

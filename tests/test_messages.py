@@ -1,0 +1,102 @@
+"""Messages say what happened, at the right level: a sweep file given to check, a fit that is
+not a free minimum, one unit per line, and warnings counted and repeated at the end."""
+
+from __future__ import annotations
+
+import json
+import re
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import yaml
+
+from aspiration import fit
+from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from aspiration.config import load_scene
+from conftest import EXAMPLES, scene_dict
+
+
+def test_check_on_a_sweep_file_says_it_is_one(capsys):
+    assert main(["check", str(EXAMPLES / "sweep.yaml")]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "this is a sweep file" in err[0] and "aspirate sweep" in err[0], err
+
+
+def test_sweep_on_a_scene_file_says_it_is_one(capsys):
+    assert main(["sweep", "--check", str(EXAMPLES / "elastic.yaml")]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "this is a scene file" in err[0] and "aspirate run" in err[0], err
+
+
+def _fit_result(E: float, converged: bool = True, lowest_E: float | None = None) -> fit.FitResult:
+    scene = load_scene(EXAMPLES / "fit-elastic.yaml")
+    outcome = fit.Pass({"youngs_modulus_Pa": E}, {"youngs_modulus_Pa": 3.0}, np.zeros(3), np.ones((3, 1)), 5,
+                       converged, "`xtol` termination condition is satisfied." if converged else "too many evaluations")
+    model = SimpleNamespace(lowest_E=lowest_E, s_range=(2e-3, 1.42)) if lowest_E else SimpleNamespace()
+    return fit.FitResult(scene, None, outcome, model, {}, 1, 2, 1.0, 1.0)
+
+
+def test_a_fit_at_the_end_of_the_models_range_is_not_called_converged():
+    """The continuation over dp/E reaches E >= 254.9 Pa only: E found there is that limit, not a fit."""
+    limited = _fit_result(254.9, lowest_E=254.9)
+    assert limited.status == "limited"
+    assert "lowest E the continuation over dp/E covers" in limited.limit and "1.42" in limited.limit
+    inside = _fit_result(517.9, lowest_E=254.9)  # the range was cut, but the minimum lies inside it
+    assert inside.status == "converged" and inside.limit is None
+    at_bound = _fit_result(5000.0)
+    assert at_bound.status == "limited" and "widen fit.parameters.youngs_modulus_Pa.bounds" in at_bound.limit
+    stopped = _fit_result(400.0, converged=False)
+    assert stopped.status == "not converged" and "too many evaluations" in stopped.limit
+
+
+UNITS = {"um": re.compile(r"\d\s*(um|µm)\b"), "Rp": re.compile(r"\d\s*Rp\b")}
+
+
+def _mixed_units(text: str) -> list[str]:
+    return [line for line in text.splitlines() if all(unit.search(line) for unit in UNITS.values())]
+
+
+def test_mixed_unit_detector_sees_the_old_fit_line():
+    assert _mixed_units("  youngs_modulus_Pa = 517.9: rms 0.0086 Rp\nscatter 0.0231 um") == []
+    assert _mixed_units("rms 0.0086 Rp, scatter 0.0231 um") != []
+
+
+def test_elastic_fit_messages_use_one_unit_and_name_the_models_range(tmp_path, capfd):
+    assert main(["fit", str(EXAMPLES / "fit-elastic.yaml"), "--out", str(tmp_path / "fit")]) == EXIT_OK
+    captured = capfd.readouterr()
+    assert not _mixed_units(captured.err + captured.out)
+    assert not re.search(r"rms [\d.e+-]+ Rp", captured.err)  # residuals in um, as the summary line
+    assert re.search(r"rms [\d.e+-]+ um", captured.err)
+    assert "converged" in captured.out.splitlines()[-1]
+    assert "solve stopped early" not in captured.err  # the continuation's end is said once, with its range
+    result = json.loads((tmp_path / "fit" / "fit.json").read_text())
+    assert result["status"] == "converged" and isinstance(result["warnings"], list)
+    if result["warnings"]:
+        assert "during the fit (counted in its summary)" in captured.err
+
+
+@pytest.fixture
+def tight_penetration(tmp_path):
+    """A coarse scene whose penetration tolerance no state meets: the solver warns."""
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(scene_dict(mesh__mouth_size_over_Rp=0.1, mesh__bulk_size_over_Rp=0.8,
+                                              output__fields=False, loading__pressures_Pa=[60.0],
+                                              solver={"contact": {"max_penetration_over_Rp": 1e-5}})))
+    return path
+
+
+def test_warnings_are_counted_in_the_summary_and_repeated_at_the_end(tmp_path, tight_penetration, capfd):
+    assert main(["run", str(tight_penetration), "--out", str(tmp_path / "loud")]) == EXIT_OK
+    err = capfd.readouterr().err.splitlines()
+    summary = json.loads((tmp_path / "loud" / "summary.json").read_text())
+    assert summary["states_over_penetration_tolerance"] >= 1
+    [warning] = [w for w in summary["warnings"] if w["message"].startswith("penetration")]
+    last_progress = max(i for i, line in enumerate(err) if "ETA" in line)
+    repeat = err.index("1 warning during the run (counted in its summary):")
+    assert repeat > last_progress and err[repeat + 1].strip() == warning["message"]
+    # -q: nothing on the console, the same count in the summary
+    assert main(["-q", "run", str(tight_penetration), "--out", str(tmp_path / "quiet")]) == EXIT_OK
+    assert capfd.readouterr().err == ""
+    quiet = json.loads((tmp_path / "quiet" / "summary.json").read_text())
+    assert quiet["warnings"] == summary["warnings"]
