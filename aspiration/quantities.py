@@ -139,7 +139,9 @@ class SurfaceFolds:
         pairs = fem.compute_integration_domains(fem.IntegralType.exterior_facet, mesh.topology, facets)
         self._entities = np.asarray(pairs, dtype=np.int32).reshape(-1, 2)
         X, x = ufl.SpatialCoordinate(mesh), problem.current_position
-        polar = ufl.atan2(X[0], X[1] - geometry.placement.centre_z)
+        # the centre as a Constant: a literal would make each cell size its own compiled form
+        centre_z = fem.Constant(mesh, geometry.placement.centre_z)
+        polar = ufl.atan2(X[0], X[1] - centre_z)
         self._expression = fem.Expression(ufl.as_vector([polar, x[0], x[1]]), np.array([[0.0], [0.5], [1.0]]))
         self._mesh = mesh
 
@@ -178,9 +180,8 @@ class FluidOutflow:
 
     problem: AspirationProblem
 
-    @cached_property
-    def _form(self):
-        return fem.form(self.problem.fluid_outflow * self.problem.geometry.ds_outer)
+    def __post_init__(self):  # built (and compiled) with the problem, as every quantity's form is
+        self._form = fem.form(self.problem.fluid_outflow * self.problem.geometry.ds_outer)
 
     def __call__(self) -> float:
         return self.problem.geometry.mesh.comm.allreduce(fem.assemble_scalar(self._form))
@@ -192,12 +193,11 @@ class VolumeChange:
 
     problem: AspirationProblem
 
-    @cached_property
-    def _forms(self):
+    def __post_init__(self):
         X = ufl.SpatialCoordinate(self.problem.geometry.mesh)
         R, dx = radius(X), self.problem.geometry.dx
         J = ufl.det(self.problem.deformation_gradient)
-        return fem.form((J - 1) * R * dx), fem.form(R * dx)
+        self._forms = fem.form((J - 1) * R * dx), fem.form(R * dx)
 
     def __call__(self) -> float:
         comm = self.problem.geometry.mesh.comm
@@ -216,15 +216,14 @@ class MaxStretch:
 
     problem: AspirationProblem
 
-    @cached_property
-    def field(self) -> NodalField:
+    def __post_init__(self):
         F = self.problem.deformation_gradient
         C = F.T * F
         # in-plane 2x2 block eigenvalue in closed form, hoop stretch separately
         mean = (C[0, 0] + C[1, 1]) / 2
         radius_ = ufl.sqrt(((C[0, 0] - C[1, 1]) / 2) ** 2 + C[0, 1] ** 2)
         largest = ufl.max_value(mean + radius_, C[2, 2])
-        return NodalField.of(ufl.sqrt(largest), self.problem, "max_stretch")
+        self.field = NodalField.of(ufl.sqrt(largest), self.problem, "max_stretch")
 
     def __call__(self) -> float:
         values = self.field.update().x.array

@@ -143,11 +143,12 @@ def test_two_ranks_give_exactly_the_serial_results(tmp_path):
     mpirun = mpirun_or_skip()
     path = write_sweep(tmp_path)
     # a cold JIT cache: the warm-up on rank 0 must compile for both groups, or they wait on
-    # each other's compile locks (or time out) and spend seconds on forms
+    # each other's compile locks (or time out)
     env = environment(XDG_CACHE_HOME=str(tmp_path / "cache"))
     parallel = subprocess.run([str(mpirun), "-n", "2", *sweep_command(path, tmp_path / "np2")], env=env, cwd=ROOT,
                               capture_output=True, text=True, timeout=300)
     assert parallel.returncode == EXIT_OK, parallel.stderr
+    compiled = sorted((tmp_path / "cache").rglob("*.so"))
     serial = subprocess.run(sweep_command(path, tmp_path / "np1"), env=env, cwd=ROOT, capture_output=True,
                             text=True, timeout=300)
     assert serial.returncode == EXIT_OK, serial.stderr
@@ -163,7 +164,8 @@ def test_two_ranks_give_exactly_the_serial_results(tmp_path):
     # static assignment: scene i of the sweep on group i % 2; forms loaded from the warm cache
     order = [r["scene_id"] for r in rows_of(tmp_path / "np1")]
     assert [int(two[sid]["group"]) for sid in order] == [0, 1, 0, 1]
-    assert max(float(r["forms_s"]) for r in two.values()) < 1.5
+    # the serial sweep (a warm-up and four scenes in one process) compiled nothing new
+    assert sorted((tmp_path / "cache").rglob("*.so")) == compiled
 
 
 def test_a_scene_shared_by_two_ranks_gives_the_serial_results(tmp_path):
