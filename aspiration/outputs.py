@@ -105,7 +105,8 @@ class FieldLog:
 
     def __init__(self, path: Path, mesh: dolfinx.mesh.Mesh, fields: list[OutputField], length_um: float):
         self._xdmf = XDMFFile(mesh.comm, str(path), "w")
-        self._vtk = VTKFile(mesh.comm, str(path.with_suffix(".pvd")), "w")
+        self._pvd, self._comm = path.with_suffix(".pvd"), mesh.comm
+        self._vtk = VTKFile(mesh.comm, str(self._pvd), "w")
         self._geometry, self._length_um = mesh.geometry, length_um
         self.written: list[float] = []  # the times written, in order
         with self._in_um():
@@ -131,6 +132,21 @@ class FieldLog:
             self._vtk.write_function([f.function for f in self._fields], t)
         self._xdmf.flush()  # a killed run keeps every written state
         self.written.append(t)
+        self._write_index()
+
+    def _write_index(self) -> None:
+        """fields.pvd as VTKFile writes it on close, rewritten after every state: a killed run
+        still opens in ParaView with every state it finished."""
+        if self._comm.rank != 0:
+            return
+        stem = self._pvd.stem
+        entries = "".join(f'    <DataSet timestep="{t!r}" part="0" file="{stem}{i:06d}.pvtu" />\n'
+                          for i, t in enumerate(self.written))
+        text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="1.0">\n  <Collection>\n'
+                f"{entries}  </Collection>\n</VTKFile>\n")
+        partial = self._pvd.with_suffix(".pvd.partial")
+        partial.write_text(text)
+        partial.replace(self._pvd)  # atomic: a reader never sees half an index
 
     def close(self) -> None:
         self._xdmf.close()

@@ -1,6 +1,6 @@
 # The average chondrocyte of docs/model.md §1 (Dc 13.7 um, Dp 5 um): the suction from the 10 Pa tare to 372 Pa
 # (a 362 Pa step) for 180 s, then back to the tare.
-# beta and relaxation_time_s are illustrative, not fitted (fitting is aspirate fit, not yet here).
+# beta and relaxation_time_s are illustrative, not fitted (examples/fit-creep.yaml fits them to a curve).
 cell:     {diameter_um: 13.7}
 pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
 material: {model: viscoelastic, youngs_modulus_Pa: 480.0, poissons_ratio: 0.4, beta: 1.0, relaxation_time_s: 20.0}

@@ -57,6 +57,26 @@ def test_sigterm_stops_the_run_and_keeps_the_finished_states(tmp_path):
     assert summary["field_times"][-1] == pytest.approx(float(rows[-1]["time_s"]))  # the last state, for ParaView
 
 
+def test_a_killed_run_still_opens_in_paraview_with_every_state_it_wrote(tmp_path):
+    import pyvista
+
+    out = tmp_path / "creep"
+    proc = subprocess.Popen([sys.executable, "-m", "aspiration", "-q", "run", str(EXAMPLES / "creep.yaml"),
+                             "--out", str(out)], stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(out.glob("fields*.pvtu"))) < 3:
+        time.sleep(0.2)
+    proc.kill()  # SIGKILL: nothing is closed
+    proc.wait(timeout=60)
+    assert not (out / "summary.json").exists()
+    reader = pyvista.PVDReader(str(out / "fields.pvd"))
+    written = sorted(out.glob("fields*.pvtu"))
+    assert len(reader.time_values) >= max(2, len(written) - 1)  # the kill may land between a state's files
+    for t in reader.time_values:
+        reader.set_active_time_value(t)
+        assert "displacement_um" in reader.read()[0].point_data
+
+
 def test_progress_line_per_state_and_quiet_under_q(tmp_path, capfd):
     """The progress line names the pressure reached, L, Newton iterations, steps and an ETA;
     -q silences it (errors only)."""

@@ -116,14 +116,14 @@ def test_quadrature_degree_4_is_enough(tmp_path, element):
 
 def test_mesh_convergence_at_half_E(tmp_path):
     """L/Rp at dp/E = 0.5, Dc/Dp = 2.74, nu = 0.4 on three meshes (all sizes divided by sqrt 2
-    each time, the middle one the default): the finest two agree within 0.5%; the observed
-    rate is recorded in docs/verification.md."""
-    values = []
+    each time, the first one the default): L agrees within 5e-4 relative on all three (it has no
+    readable order at this level: docs/verification.md), and the penetration, which the
+    penalty's 1/h stiffness makes consistent, falls with every refinement."""
+    values, penetrations = [], []
     for k, mouth in enumerate((0.07, 0.05, 0.035)):
-        L, _ = lengths(tmp_path / str(k), mesh__element="triangle", mesh__mouth_size_over_Rp=mouth,
-                       mesh__bulk_size_over_Rp=10 * mouth, loading__pressures_Pa=[0.5 * E])
+        L, result = lengths(tmp_path / str(k), mesh__element="triangle", mesh__mouth_size_over_Rp=mouth,
+                            mesh__bulk_size_over_Rp=10 * mouth, loading__pressures_Pa=[0.5 * E])
         values.append(L[-1])
-    coarse, medium, fine = values
-    assert abs(fine - medium) < 5e-3 * fine
-    # the differences shrink: the sequence is converging, not drifting
-    assert abs(fine - medium) < abs(medium - coarse)
+        penetrations.append(max(s.penetration for s in result.states))
+    assert max(values) - min(values) < 5e-4 * values[-1]
+    assert penetrations[0] > penetrations[1] > penetrations[2]
