@@ -6,7 +6,7 @@ MPIRUN := $(VENV)/bin/mpirun
 # MUMPS/BLAS threads would oversubscribe the two cores under mpirun
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: setup test test-serial test-mpi test-hard bench figures lock clean
+.PHONY: setup test test-fast lint test-serial test-mpi test-hard bench figures lock clean
 
 setup: $(VENV)/.installed
 
@@ -18,7 +18,17 @@ $(VENV)/.installed: requirements.lock pyproject.toml
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	@touch $@
 
-test: test-serial test-mpi
+test: lint test-serial test-mpi
+
+# ruff (lint and format) everywhere; mypy on forms/, meshes/ and the API (pyproject.toml)
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+
+# under a minute: the unit tests (no finite-element solve) and one small scene
+test-fast: setup
+	$(PY) -m pytest -q -m fast tests --ignore=tests/hard
 
 test-serial: setup
 	$(PY) -m pytest -q tests --ignore=tests/hard

@@ -47,17 +47,28 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--force", action="store_true", help="overwrite results already in the output directory")
     plot = command("plot", "PNG plots of a results directory: length.png and shapes.png")
     plot.add_argument("results", type=Path, help="a results directory, as aspirate run writes it")
-    plot.add_argument("--field", metavar="NAME",
-                      help="what colours the cells in shapes.png: an array of fields.xdmf (a tensor as its von "
-                           "Mises stress, a vector as its magnitude) or NAME.COMPONENT (rr, rz, zz, tt; r, z); "
-                           "default cauchy_stress_Pa")
-    plot.add_argument("--times", metavar="T", type=float, nargs="+",
-                      help="the snapshots in shapes.png, by XDMF time (s for protocols, 0, 1, 2, ... for "
-                           "equilibria); default the tare, the end of the first ramp and of the hold after it, "
-                           "or the tare, the middle and the last requested pressure")
-    plot.add_argument("--clip", action="store_true",
-                      help="end the colour scale of shapes.png below the few peaks at the contact corner (at the "
-                           "value exceeded on 0.5%% of the drawn area); default: the whole range")
+    plot.add_argument(
+        "--field",
+        metavar="NAME",
+        help="what colours the cells in shapes.png: an array of fields.xdmf (a tensor as its von "
+        "Mises stress, a vector as its magnitude) or NAME.COMPONENT (rr, rz, zz, tt; r, z); "
+        "default cauchy_stress_Pa",
+    )
+    plot.add_argument(
+        "--times",
+        metavar="T",
+        type=float,
+        nargs="+",
+        help="the snapshots in shapes.png, by XDMF time (s for protocols, 0, 1, 2, ... for "
+        "equilibria); default the tare, the end of the first ramp and of the hold after it, "
+        "or the tare, the middle and the last requested pressure",
+    )
+    plot.add_argument(
+        "--clip",
+        action="store_true",
+        help="end the colour scale of shapes.png below the few peaks at the contact corner (at the "
+        "value exceeded on 0.5%% of the drawn area); default: the whole range",
+    )
     check = command("check", "validate a scene without solving")
     check.add_argument("config", type=Path, help="the scene, a YAML file")
     for name, (module, what) in MODULE_COMMANDS.items():
@@ -119,8 +130,7 @@ def _plot(results: Path, field: str | None = None, times: list[float] | None = N
     except ResultsError as exc:
         return report_error(str(exc), EXIT_BAD_INPUT)
     except OSError as exc:  # a results directory that can be read but not written
-        return report_error(f"{exc.filename or results}: cannot write the plot ({exc.strerror or exc})",
-                            EXIT_BAD_INPUT)
+        return report_error(f"{exc.filename or results}: cannot write the plot ({exc.strerror or exc})", EXIT_BAD_INPUT)
     return EXIT_OK
 
 

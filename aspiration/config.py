@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import stat
+from os import PathLike
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -35,15 +36,21 @@ class Pipette(Strict):
     inner_diameter_um: Positive
     wall_thickness_um: Positive | None = Field(None, description="default: half the inner radius")
     corner_radius_um: Positive | None = Field(
-        None, description="mouth edge rounding, as the radius of the circular fillet it stands for; default "
-                          "0.15 Rp (docs/model.md §2)")
+        None,
+        description="mouth edge rounding, as the radius of the circular fillet it stands for; default "
+        "0.15 Rp (docs/model.md §2)",
+    )
     outer_corner_radius_um: Positive | None = Field(
-        None, description="rounding of the wall's outer edge (r = Ro, z = 0), as a fillet radius; default: the "
-                          "mouth's, capped so that both roundings fit on the end face (docs/model.md §2)")
+        None,
+        description="rounding of the wall's outer edge (r = Ro, z = 0), as a fillet radius; default: the "
+        "mouth's, capped so that both roundings fit on the end face (docs/model.md §2)",
+    )
     fillet_exponent: Annotated[float, Field(ge=2.0, le=6.0, allow_inf_nan=False)] = Field(
-        3.0, description="superellipse exponent n of both roundings: 2 is a circular fillet; n > 2 has no "
-                         "curvature jump where it meets the faces (docs/design.md), and n = 3 lies within 0.02 rf "
-                         "of the circle")
+        3.0,
+        description="superellipse exponent n of both roundings: 2 is a circular fillet; n > 2 has no "
+        "curvature jump where it meets the faces (docs/design.md), and n = 3 lies within 0.02 rf "
+        "of the circle",
+    )
 
     @property
     def inner_radius_um(self) -> float:
@@ -100,13 +107,17 @@ class NeoHookeanMaterial(Strict):
     youngs_modulus_Pa: Positive
     poissons_ratio: Annotated[float, Field(ge=0.0, le=0.5, allow_inf_nan=False)]
     volumetric: Literal["quadratic", "log"] = Field(
-        "quadratic", description="volumetric energy U(J): quadratic, kappa/2 (J - 1)^2 as in (S4); log, "
-                                 "kappa/4 (J^2 - 1 - 2 ln J), the same to second order in J - 1 but with a barrier "
-                                 "as J -> 0 (not in the study; docs/robustness.md)")
+        "quadratic",
+        description="volumetric energy U(J): quadratic, kappa/2 (J - 1)^2 as in (S4); log, "
+        "kappa/4 (J^2 - 1 - 2 ln J), the same to second order in J - 1 but with a barrier "
+        "as J -> 0 (not in the study; docs/robustness.md)",
+    )
     cortical_tension_N_per_m: NonNegative = Field(
-        0.0, description="isotropic tension gamma of the cell's surface (the cortex), energy gamma x current area, "
-                         "on the whole cell surface; 0 = off, as in the study (cells: about 1e-5 to 1e-3; "
-                         "docs/robustness.md)")
+        0.0,
+        description="isotropic tension gamma of the cell's surface (the cortex), energy gamma x current area, "
+        "on the whole cell surface; 0 = off, as in the study (cells: about 1e-5 to 1e-3; "
+        "docs/robustness.md)",
+    )
 
     @property
     def shear_modulus_Pa(self) -> float:
@@ -116,6 +127,17 @@ class NeoHookeanMaterial(Strict):
     def inverse_bulk_over_shear(self) -> float:
         """G / kappa from (S3): 3 (1 - 2 nu) / (2 (1 + nu)), 0 when incompressible."""
         return 3 * (1 - 2 * self.poissons_ratio) / (2 * (1 + self.poissons_ratio))
+
+
+class MooneyRivlinMaterial(NeoHookeanMaterial):
+    """A Mooney-Rivlin solid (forms.mooney_rivlin; not in the study): E and nu as for (S3), with
+    the share s of the shear modulus carried by the second invariant; s = 0 is (S4)."""
+
+    model: Literal["mooney-rivlin"]
+    second_invariant_share: Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)] = Field(
+        description="s = C01 / (C10 + C01), the share of the shear modulus G = 2 (C10 + C01) on the "
+        "second invariant, in [0, 1); 0 is the neo-Hookean solid (S4)",
+    )
 
 
 class ViscoelasticMaterial(NeoHookeanMaterial):
@@ -149,7 +171,10 @@ class BiphasicMaterial(NeoHookeanMaterial):
         return self
 
 
-Material = Annotated[NeoHookeanMaterial | ViscoelasticMaterial | BiphasicMaterial, Field(discriminator="model")]
+Material = Annotated[
+    NeoHookeanMaterial | MooneyRivlinMaterial | ViscoelasticMaterial | BiphasicMaterial, Field(discriminator="model")
+]
+ELASTIC_MODELS = ("neo-hookean", "mooney-rivlin")
 TIME_DEPENDENT_MODELS = ("viscoelastic", "biphasic")
 
 
@@ -173,11 +198,14 @@ def _segment_kind(value: Any) -> str | None:
 
 Segment = Annotated[
     Annotated[Ramp, Tag("ramp")] | Annotated[Hold, Tag("hold")],
-    Discriminator(_segment_kind, custom_error_type="segment_kind",
-                  custom_error_message="each protocol entry is {ramp_to_Pa, over_s} or {hold_s}"),
+    Discriminator(
+        _segment_kind,
+        custom_error_type="segment_kind",
+        custom_error_message="each protocol entry is {ramp_to_Pa, over_s} or {hold_s}",
+    ),
 ]
 # Union tags that pydantic puts into error locations; they are not keys a user wrote.
-_UNION_TAGS = {"neo-hookean", "viscoelastic", "biphasic", "ramp", "hold"}
+_UNION_TAGS = {"neo-hookean", "mooney-rivlin", "viscoelastic", "biphasic", "ramp", "hold"}
 
 
 class Loading(Strict):
@@ -193,8 +221,11 @@ class Loading(Strict):
         if (self.pressures_Pa is None) == (self.protocol is None):
             raise ValueError("give exactly one of loading.pressures_Pa (equilibria) or loading.protocol (in time)")
         targets = [(f"pressures_Pa[{i}]", p) for i, p in enumerate(self.pressures_Pa or [])]
-        targets += [(f"protocol[{i}].ramp_to_Pa", s.ramp_to_Pa) for i, s in enumerate(self.protocol or [])
-                    if isinstance(s, Ramp)]
+        targets += [
+            (f"protocol[{i}].ramp_to_Pa", s.ramp_to_Pa)
+            for i, s in enumerate(self.protocol or [])
+            if isinstance(s, Ramp)
+        ]
         for key, p in targets:
             if p < self.tare_pressure_Pa:
                 raise ValueError(
@@ -232,8 +263,10 @@ class MeshSettings(Strict):
     mouth_band_over_Rp: Annotated[float, Field(gt=0)] = 1.0
     contact_margin_over_Rp: Annotated[float, Field(gt=0)] = 2.0
     surface_size_over_Rp: Annotated[float, Field(gt=0, le=0.5)] | None = Field(
-        None, description="a finer size on the surface of the mouth band (none: the mouth size), graded to the "
-                          "mouth size over surface_depth_over_Rp: the layer the lip squeezes")
+        None,
+        description="a finer size on the surface of the mouth band (none: the mouth size), graded to the "
+        "mouth size over surface_depth_over_Rp: the layer the lip squeezes",
+    )
     surface_depth_over_Rp: Annotated[float, Field(gt=0)] = 0.1
 
     def scaled(self, size: float) -> float:
@@ -296,8 +329,10 @@ class ContactSettings(Strict):
     penalty_factor: Positive = 300.0
     smoothing_band_E: Positive = 0.02
     sealed_over_suction: Positive = Field(
-        1.0, description="contact pressure, in units of the suction, over which the suction fades out as the surface "
-                         "presses on the glass: it acts on the free lumen-side surface, the glass carries the rest")
+        1.0,
+        description="contact pressure, in units of the suction, over which the suction fades out as the surface "
+        "presses on the glass: it acts on the free lumen-side surface, the glass carries the rest",
+    )
     max_penetration_over_Rp: Positive = 5.0e-3
 
 
@@ -345,16 +380,23 @@ class FitParameter(Strict):
             raise ValueError(f"bounds = {self.bounds}: give [lower, upper] with lower < upper")
         lower, upper = self.bounds
         if not lower <= self.initial <= upper:
-            raise ValueError(f"initial = {self.initial:g} is outside bounds [{lower:g}, {upper:g}]: "
-                             "start inside the box")
+            raise ValueError(
+                f"initial = {self.initial:g} is outside bounds [{lower:g}, {upper:g}]: start inside the box"
+            )
         return self
 
 
 # the lowest bound each fitted parameter admits: moduli and times are positive, beta may reach 0
-FIT_LOWER_LIMITS = {"youngs_modulus_Pa": ("> 0", 0.0, False), "beta": (">= 0", 0.0, True),
-                    "relaxation_time_s": ("> 0", 0.0, False)}
-FIT_MODEL_PARAMETERS = {"neo-hookean": ("youngs_modulus_Pa",),
-                        "viscoelastic": ("youngs_modulus_Pa", "beta", "relaxation_time_s")}
+FIT_LOWER_LIMITS = {
+    "youngs_modulus_Pa": ("> 0", 0.0, False),
+    "beta": (">= 0", 0.0, True),
+    "relaxation_time_s": ("> 0", 0.0, False),
+}
+FIT_MODEL_PARAMETERS = {
+    "neo-hookean": ("youngs_modulus_Pa",),
+    "mooney-rivlin": ("youngs_modulus_Pa",),
+    "viscoelastic": ("youngs_modulus_Pa", "beta", "relaxation_time_s"),
+}
 
 
 class FitParameters(Strict):
@@ -384,20 +426,29 @@ class FitSettings(Strict):
     (docs/fitting.md). Fitted parameters may be left out of `material`: their initial values
     stand in there."""
 
-    data: str = Field(description="CSV with time_s,length_um (creep) or pressure_Pa,length_um (equilibria); "
-                                  "a relative path is relative to the config file's folder")
+    data: str = Field(
+        description="CSV with time_s,length_um (creep) or pressure_Pa,length_um (equilibria); "
+        "a relative path is relative to the config file's folder"
+    )
     parameters: FitParameters
     derivative_step: Annotated[float, Field(gt=0, le=0.1)] = Field(
-        0.01, description="relative finite-difference step of the parameters that need extra solves")
+        0.01, description="relative finite-difference step of the parameters that need extra solves"
+    )
     tolerance: Annotated[float, Field(gt=0, lt=1)] = Field(
-        1e-3, description="stop when a step changes the parameters or the cost by less than this, relatively")
+        1e-3, description="stop when a step changes the parameters or the cost by less than this, relatively"
+    )
     max_evaluations: Annotated[int, Field(ge=2)] = Field(
-        40, description="residual evaluations per least-squares pass (each new E or beta costs one solve)")
+        40, description="residual evaluations per least-squares pass (each new E or beta costs one solve)"
+    )
 
 
 def _fitted_into_material(data: Any) -> Any:
     """Fitted parameters left out of `material` take their initial values there."""
-    if not isinstance(data, dict) or not isinstance(data.get("fit"), dict) or not isinstance(data.get("material"), dict):
+    if (
+        not isinstance(data, dict)
+        or not isinstance(data.get("fit"), dict)
+        or not isinstance(data.get("material"), dict)
+    ):
         return data
     parameters = data["fit"].get("parameters")
     if not isinstance(parameters, dict):
@@ -455,30 +506,41 @@ class Scene(Strict):
         try:
             stretch = free_sphere_stretch_of(self)
         except ValueError:
-            raise ValueError(f"{key} crushes the {diameter:g} um cell under its own Laplace pressure (no "
-                             "equilibrium): use a smaller tension") from None
+            raise ValueError(
+                f"{key} crushes the {diameter:g} um cell under its own Laplace pressure (no "
+                "equilibrium): use a smaller tension"
+            ) from None
         if stretch * diameter <= self.pipette.inner_diameter_um:
-            raise ValueError(f"{key} shrinks the cell to {stretch * diameter:.3g} um, no larger than "
-                             f"pipette.inner_diameter_um = {self.pipette.inner_diameter_um:g}: use a smaller "
-                             "tension or a larger cell")
+            raise ValueError(
+                f"{key} shrinks the cell to {stretch * diameter:.3g} um, no larger than "
+                f"pipette.inner_diameter_um = {self.pipette.inner_diameter_um:g}: use a smaller "
+                "tension or a larger cell"
+            )
         return self
 
     @model_validator(mode="after")
     def _loading_fits_model(self) -> Scene:
         timed = self.material.model in TIME_DEPENDENT_MODELS
         if timed and self.loading.protocol is None:
-            raise ValueError(f"loading.protocol is required for material.model = '{self.material.model}' "
-                             "(a time-dependent material needs a pressure history, not equilibria)")
+            raise ValueError(
+                f"loading.protocol is required for material.model = '{self.material.model}' "
+                "(a time-dependent material needs a pressure history, not equilibria)"
+            )
         if not timed and self.loading.protocol is not None:
-            raise ValueError("loading.protocol needs a time-dependent material (model: viscoelastic or biphasic); "
-                             "for neo-hookean give loading.pressures_Pa")
+            raise ValueError(
+                "loading.protocol needs a time-dependent material (model: viscoelastic or biphasic); "
+                "for neo-hookean give loading.pressures_Pa"
+            )
         if self.output.times_s and self.loading.protocol is None:
-            raise ValueError("output.times_s is for protocol runs (times in s); equilibria write every requested "
-                             "pressure already: remove output.times_s")
+            raise ValueError(
+                "output.times_s is for protocol runs (times in s); equilibria write every requested "
+                "pressure already: remove output.times_s"
+            )
         for i, t in enumerate(self.output.times_s or []):
             if t > self.loading.duration_s:
-                raise ValueError(f"output.times_s[{i}] = {t:g} is after the end of the protocol "
-                                 f"({self.loading.duration_s:g} s)")
+                raise ValueError(
+                    f"output.times_s[{i}] = {t:g} is after the end of the protocol ({self.loading.duration_s:g} s)"
+                )
         return self
 
     @model_validator(mode="after")
@@ -488,36 +550,46 @@ class Scene(Strict):
         model = self.material.model
         allowed = FIT_MODEL_PARAMETERS.get(model)
         if allowed is None:
-            raise ValueError(f"fit: material.model = '{model}' cannot be fitted yet; fit supports "
-                             f"{' and '.join(FIT_MODEL_PARAMETERS)}")
-        if model == "neo-hookean" and self.material.cortical_tension_N_per_m > 0:
-            raise ValueError(f"material.cortical_tension_N_per_m = {self.material.cortical_tension_N_per_m:g}: the "
-                             "elastic fit reads one continuation as L(dp/E) for every E, which a tension (a scale "
-                             "gamma / (E Rp) of its own) breaks; set it to 0 to fit")
+            raise ValueError(
+                f"fit: material.model = '{model}' cannot be fitted yet; fit supports "
+                f"{' and '.join(FIT_MODEL_PARAMETERS)}"
+            )
+        if model in ELASTIC_MODELS and self.material.cortical_tension_N_per_m > 0:
+            raise ValueError(
+                f"material.cortical_tension_N_per_m = {self.material.cortical_tension_N_per_m:g}: the "
+                "elastic fit reads one continuation as L(dp/E) for every E, which a tension (a scale "
+                "gamma / (E Rp) of its own) breaks; set it to 0 to fit"
+            )
         for name in self.fit.parameters.fitted:
             if name not in allowed:
-                raise ValueError(f"fit.parameters.{name}: material.model = '{model}' has no {name}; "
-                                 f"fit {', '.join(allowed)}")
+                raise ValueError(
+                    f"fit.parameters.{name}: material.model = '{model}' has no {name}; fit {', '.join(allowed)}"
+                )
         protocol = self.loading.protocol
-        if protocol is not None and not (len(protocol) == 2 and isinstance(protocol[0], Ramp)
-                                         and isinstance(protocol[1], Hold)):
-            raise ValueError(f"loading.protocol: a creep fit needs one ramp then one hold (got {len(protocol)} "
-                             "segments): the time rescaling of docs/fitting.md holds for a single suction step")
+        if protocol is not None and not (
+            len(protocol) == 2 and isinstance(protocol[0], Ramp) and isinstance(protocol[1], Hold)
+        ):
+            raise ValueError(
+                f"loading.protocol: a creep fit needs one ramp then one hold (got {len(protocol)} "
+                "segments): the time rescaling of docs/fitting.md holds for a single suction step"
+            )
         if protocol is not None and protocol[0].ramp_to_Pa <= self.loading.tare_pressure_Pa:
-            raise ValueError(f"loading.protocol[0].ramp_to_Pa = {protocol[0].ramp_to_Pa:g}: a creep fit needs a "
-                             "suction step above the tare")
+            raise ValueError(
+                f"loading.protocol[0].ramp_to_Pa = {protocol[0].ramp_to_Pa:g}: a creep fit needs a "
+                "suction step above the tare"
+            )
         return self
-
-
 
 
 def parse_scene(data: Any, source: str = "config") -> Scene:
     """Validate a mapping into a Scene or raise ConfigError with one line per problem."""
     if isinstance(data, dict) and "base" in data and "cell" not in data:
-        raise ConfigError(f"{source}: this is a sweep file (base, grid or scenes), not a scene: "
-                          f"run it with 'aspirate sweep {source}'")
-    return validate_mapping(Scene, data, f"{source}: the top level must be a mapping of sections (cell, pipette, ...)",
-                            describe_error)
+        raise ConfigError(
+            f"{source}: this is a sweep file (base, grid or scenes), not a scene: run it with 'aspirate sweep {source}'"
+        )
+    return validate_mapping(
+        Scene, data, f"{source}: the top level must be a mapping of sections (cell, pipette, ...)", describe_error
+    )
 
 
 def validate_mapping(model: type[BaseModel], data: Any, not_a_mapping: str, describe) -> Any:
@@ -538,8 +610,9 @@ MAX_YAML_DEPTH = 50
 MAX_YAML_NODES = 100_000  # counted with every alias expanded: an alias bomb stops here
 
 
-def read_text(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES, error: type[Exception] = None,
-              missing: str = "no such file") -> str:
+def read_text(
+    path: str | Path, max_bytes: int = MAX_CONFIG_BYTES, error: type[Exception] = None, missing: str = "no such file"
+) -> str:
     """The UTF-8 text of a regular file, or one line in `error` (ConfigError by default) saying
     why not: missing, a directory, a device or pipe (reading it could block), a symlink loop,
     unreadable, larger than max_bytes (checked before reading), or not UTF-8 text."""
@@ -567,7 +640,7 @@ def read_text(path: str | Path, max_bytes: int = MAX_CONFIG_BYTES, error: type[E
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise error(f"{path}: not a text file (line {raw[:exc.start].count(b'\n') + 1} is not UTF-8)") from None
+        raise error(f"{path}: not a text file (line {raw[: exc.start].count(b'\n') + 1} is not UTF-8)") from None
     if "\0" in text:
         raise error(f"{path}: not a text file (it holds NUL bytes)")
     return text
@@ -610,8 +683,9 @@ class BoundedLoader(yaml.SafeLoader):
             children = node.value if isinstance(node, yaml.SequenceNode) else []
         self._expanded[id(node)] = 1 + sum(self._expanded[id(c)] for c in children)
         if self._expanded[id(node)] > MAX_YAML_NODES:
-            raise _Refused(f"stands for more than {MAX_YAML_NODES} values once its aliases are expanded",
-                           node.start_mark)
+            raise _Refused(
+                f"stands for more than {MAX_YAML_NODES} values once its aliases are expanded", node.start_mark
+            )
         return node
 
 
@@ -623,7 +697,7 @@ def read_yaml(path: str | Path) -> Any:
     if not text.strip() or all(line.lstrip().startswith("#") for line in text.splitlines() if line.strip()):
         raise ConfigError(f"{path}: empty file (nothing but blank lines and comments)")
     try:
-        return yaml.load(text, Loader=BoundedLoader)  # noqa: S506 - a SafeLoader
+        return yaml.load(text, Loader=BoundedLoader)
     except _Refused as exc:
         raise ConfigError(f"{path}: line {exc.problem_mark.line + 1}: refused: {exc.problem}") from None
     except yaml.YAMLError as exc:
@@ -634,7 +708,7 @@ def read_yaml(path: str | Path) -> Any:
         raise ConfigError(f"{path}: a value cannot be read ({_clip(str(exc))})") from None
 
 
-def load_scene(path: str | Path, overrides: dict[str, Any] | None = None) -> Scene:
+def load_scene(path: str | PathLike[str], overrides: dict[str, Any] | None = None) -> Scene:
     path = Path(path)
     data = read_yaml(path)
     for dotted, value in (overrides or {}).items():
@@ -689,8 +763,12 @@ def format_key(loc: list[str]) -> str:
 def explain_error(err: dict) -> str:
     ctx = err.get("ctx") or {}
     kind = err["type"]
-    bounds = {"greater_than": "must be > {gt}", "greater_than_equal": "must be >= {ge}",
-              "less_than": "must be < {lt}", "less_than_equal": "must be <= {le}"}
+    bounds = {
+        "greater_than": "must be > {gt}",
+        "greater_than_equal": "must be >= {ge}",
+        "less_than": "must be < {lt}",
+        "less_than_equal": "must be <= {le}",
+    }
     if kind in bounds:
         return bounds[kind].format(**ctx)
     if kind in ("float_parsing", "float_type", "int_parsing", "int_type", "int_from_float"):

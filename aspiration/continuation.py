@@ -8,9 +8,13 @@ may come in any order: a decreasing target is continued downward (unloading).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from aspiration.driver import AspirationRun, newton_effort
+from aspiration.newton import newton_effort
 from aspiration.stepping import StepController
+
+if TYPE_CHECKING:
+    from aspiration.driver import AspirationRun
 
 
 def continue_through(run: AspirationRun, pressures_Pa: list[float]) -> None:
@@ -32,8 +36,7 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
         new = target if abs(increment) == abs(remaining) else current + sc.from_E(increment)
         ok, reports = run.advance(current, new, lambda s=new: setattr(knobs.suction, "value", s))
         if not ok:
-            run.failed(controller, increment, f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa",
-                       reports)
+            run.failed(controller, increment, f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa", reports)
             continue
         controller.succeeded(newton_effort(reports))
         run.record(reports, requested=math.isclose(new, target, rel_tol=1e-12))

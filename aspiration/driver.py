@@ -1,9 +1,9 @@
 """The run: seat the cell under the tare, then follow the loading, one accepted state at a time.
 
-`AspirationRun` owns what every step shares: setting the knobs, the secant predictor, the
-solve with its acceptance checks (aspiration.equilibrium), recording the state and committing
-the history. Seating is aspiration.seating; equilibria are continued in pressure by
-aspiration.continuation; time protocols are followed by aspiration.protocol.
+`AspirationRun` owns what every step shares: setting the knobs, the solve with its acceptance
+checks (aspiration.equilibrium), recording the state and committing the history. Seating is
+aspiration.seating; aspiration.protocol.follow_loading then continues equilibria in pressure
+(aspiration.continuation) or follows a time protocol.
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
 from mpi4py import MPI
 
 from aspiration.config import Scene
@@ -59,8 +58,9 @@ class State:
 class AspirationRun:
     """Seat, then follow the loading; `on_state` receives each accepted State."""
 
-    def __init__(self, scene: Scene, problem: AspirationProblem, equilibrium: Equilibrium,
-                 on_state: Callable[[State], None]):
+    def __init__(
+        self, scene: Scene, problem: AspirationProblem, equilibrium: Equilibrium, on_state: Callable[[State], None]
+    ):
         self.scene = scene
         self.scales = Scales.of(scene)
         self.problem = problem
@@ -91,16 +91,6 @@ class AspirationRun:
         if history is not None:
             history.reset(self.problem.w)
         return state
-
-    def load(self) -> None:
-        """Follow the scene's loading: equilibria or the time protocol."""
-        from aspiration.continuation import continue_through
-        from aspiration.protocol import follow_protocol
-
-        if self.scene.loading.protocol is None:
-            continue_through(self, self.scene.loading.pressures_Pa)
-        else:
-            follow_protocol(self)
 
     # -- one step ------------------------------------------------------------------------------
     def advance(self, parameter: float, new: float, set_knobs: Callable[[], None]) -> tuple[bool, list[NewtonReport]]:
@@ -169,15 +159,11 @@ class AspirationRun:
             self.step_factors = self.problem.history.commit(self.problem.w)
         self.step += 1
         if self.step > self.scene.solver.stepping.max_states:
-            raise RunFailed(f"stalled: {self.step} converged states without finishing the loading (last: L/Rp = "
-                            f"{state.length:.4g}); raise solver.stepping.max_states if that is expected")
+            raise RunFailed(
+                f"stalled: {self.step} converged states without finishing the loading (last: L/Rp = "
+                f"{state.length:.4g}); raise solver.stepping.max_states if that is expected"
+            )
         # every rank must stop at the same state, whichever got the signal first
         if self.problem.geometry.mesh.comm.allreduce(stop_requested(), op=MPI.LOR):
             raise StopRequested
         return state
-
-
-def newton_effort(reports: list[NewtonReport]) -> int:
-    """What the step controllers compare with their target: the iterations of the hardest single
-    Newton solve of the step (a seal re-solve restarts next to the solution)."""
-    return max((r.iterations for r in reports), default=0)

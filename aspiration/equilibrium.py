@@ -8,9 +8,10 @@
   exclude otherwise: it failed too.
 - The seal (forms.pressure_load): the suction acts on the free surface on the lumen side of the
   seal, and fades out where the cell is pressed on the glass harder than the suction pulls
-  (`sealed_over_suction`): in that sealed arc the glass carries the whole normal traction. So the seal's band must lie in that
-  arc, and then where does not matter (moving it there changes L by 1e-8, docs/robustness.md).
-  A state solved with the band outside is re-solved with the seal at the arc's centroid.
+  (`sealed_over_suction`): in that sealed arc the glass carries the whole normal traction. So
+  the seal's band must lie in that arc, and then where does not matter (moving it changes L by
+  less than 1e-12, docs/robustness.md). A state solved with the band outside is re-solved with
+  the seal at the arc's centroid.
 - Penetration: the penalty's penetration t h / (penalty_factor G) is reported per state in the
   CSV; above `solver.contact.max_penetration_over_Rp` the run warns once.
 """
@@ -31,6 +32,18 @@ log = logging.getLogger("aspiration")
 MAX_SEAL_RESOLVES = 4
 
 
+def seal_for_arc(arc: tuple[float, float, float], angle: float, half_width: float) -> float:
+    """Where the seal's band [angle - half_width, angle + half_width] belongs on a sealed arc
+    (first, centroid, last): where it is if it lies inside; else at the centroid, moved just far
+    enough for the band to fit; at the arc's middle if the arc is narrower than the band."""
+    first, centroid, last = arc
+    if first <= angle - half_width and angle + half_width <= last:
+        return angle
+    if last - first < 2 * half_width:
+        return 0.5 * (first + last)
+    return min(max(centroid, first + half_width), last - half_width)
+
+
 class Equilibrium:
     """Solves for one equilibrium at the current knobs, with the acceptance checks above."""
 
@@ -38,10 +51,24 @@ class Equilibrium:
         self.problem = problem
         self.scene = scene
         settings, lin = scene.solver.newton, scene.solver.linear_solver
-        self.loading = NewtonSolver(problem.residual, problem.w, problem.bcs, prefix="aspiration_load_",
-                                    settings=settings, linear_solver=lin, jit_options=jit_options)
-        self.seating = NewtonSolver(problem.seating_residual, problem.w, problem.bcs, prefix="aspiration_seat_",
-                                    settings=settings, linear_solver=lin, jit_options=jit_options)
+        self.loading = NewtonSolver(
+            problem.residual,
+            problem.w,
+            problem.bcs,
+            prefix="aspiration_load_",
+            settings=settings,
+            linear_solver=lin,
+            jit_options=jit_options,
+        )
+        self.seating = NewtonSolver(
+            problem.seating_residual,
+            problem.w,
+            problem.bcs,
+            prefix="aspiration_seat_",
+            settings=settings,
+            linear_solver=lin,
+            jit_options=jit_options,
+        )
         self.contact = ContactState(problem)
         self.folds = SurfaceFolds(problem)
         self.tip = TipDisplacement(problem)
@@ -81,8 +108,9 @@ class Equilibrium:
             sealed = self.contact.arc(self.sealed * float(problem.knobs.suction.value) + self.band)
             if settled or not self._move_seal(sealed or arc):
                 if resolve == MAX_SEAL_RESOLVES:  # an arc narrower than the band: its edges only
-                    log.debug("the seal did not settle on the sealed arc; kept at %.2f deg",
-                              math.degrees(float(seal.value)))
+                    log.debug(
+                        "the seal did not settle on the sealed arc; kept at %.2f deg", math.degrees(float(seal.value))
+                    )
                 if not seating:
                     self._check_penetration()
                 return True, reports
@@ -95,21 +123,21 @@ class Equilibrium:
     def _move_seal(self, arc: tuple[float, float, float]) -> bool:
         """If the seal band the state was solved with is not inside the arc, move the seal to the
         arc's centroid (band inside; an arc narrower than the band gets it centred): True if moved."""
-        first, centroid, last = arc
         knobs = self.problem.knobs
-        used, half = float(knobs.seal_angle.value), float(knobs.seal_half_width.value)
-        if first <= used - half and used + half <= last:
-            return False
-        new = min(max(centroid, first + half), last - half) if last - first >= 2 * half else 0.5 * (first + last)
+        used = float(knobs.seal_angle.value)
+        new = seal_for_arc(arc, used, float(knobs.seal_half_width.value))
         knobs.seal_angle.value = new
         return abs(new - used) > 1e-6
 
     def _check_penetration(self) -> None:
         penetration = self.contact.max_penetration()
         if penetration > self.max_penetration and not self.warned_penetration:
-            log.warning("penetration %.2e Rp exceeds solver.contact.max_penetration_over_Rp = %.1e (the CSV has it "
-                        "per state): refine the mouth or raise solver.contact.penalty_factor", penetration,
-                        self.max_penetration)
+            log.warning(
+                "penetration %.2e Rp exceeds solver.contact.max_penetration_over_Rp = %.1e (the CSV has it "
+                "per state): refine the mouth or raise solver.contact.penalty_factor",
+                penetration,
+                self.max_penetration,
+            )
             self.warned_penetration = True
 
     def seal_radius(self) -> float:

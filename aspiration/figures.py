@@ -51,10 +51,17 @@ class Level:
     @classmethod
     def of(cls, quick: bool) -> Level:
         if quick:
-            return cls({"mouth_size_over_Rp": 0.1, "bulk_size_over_Rp": 0.8}, (0.1, 0.3), (2.74, 4.0), (0.3, 0.5),
-                       20.0, 500.0)
-        return cls({}, (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7), (2.0, 2.74, 5.0), (0.0, 0.2, 0.3, 0.4, 0.45, 0.5),
-                   180.0, 2000.0)
+            return cls(
+                {"mouth_size_over_Rp": 0.1, "bulk_size_over_Rp": 0.8}, (0.1, 0.3), (2.74, 4.0), (0.3, 0.5), 20.0, 500.0
+            )
+        return cls(
+            {},
+            (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7),
+            (2.0, 2.74, 5.0),
+            (0.0, 0.2, 0.3, 0.4, 0.45, 0.5),
+            180.0,
+            2000.0,
+        )
 
 
 def _example(name: str) -> dict:
@@ -294,10 +301,12 @@ def make_figures(out: Path, quick: bool = False, work: Path | None = None) -> li
     work = Path(tempfile.mkdtemp(prefix="aspiration-figures-")) if own else work
     try:
         sections = {"dc_dp": [], "nu": [], "biphasic": [], "creep": []}
-        paths = [figure_dc_dp(work, out, level, sections["dc_dp"]),
-                 figure_nu(work, out, level, sections["nu"]),
-                 figure_biphasic(work, out, level, sections["biphasic"]),
-                 *figure_creep(work, out, level, sections["creep"])]
+        paths = [
+            figure_dc_dp(work, out, level, sections["dc_dp"]),
+            figure_nu(work, out, level, sections["nu"]),
+            figure_biphasic(work, out, level, sections["biphasic"]),
+            *figure_creep(work, out, level, sections["creep"]),
+        ]
         paths.append(write_notes(out, sections, quick))
         return paths
     finally:

@@ -34,7 +34,7 @@ import numpy as np
 from mpi4py import MPI
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, report_error, say
-from aspiration.config import ConfigError, FitParameter, Hold, Ramp, Scene, load_scene, read_text
+from aspiration.config import ELASTIC_MODELS, ConfigError, FitParameter, Hold, Ramp, Scene, load_scene, read_text
 
 log = logging.getLogger("aspiration")
 
@@ -60,10 +60,6 @@ class FitFailed(RuntimeError):
     """The fit could not be carried out; str() is one line."""
 
 
-class _Overshoot(Exception):
-    """A solve went past every length the data can use: the rest would only cost time."""
-
-
 # -- data -------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Measured:
@@ -80,13 +76,20 @@ class Measured:
 def read_data(path: Path) -> Measured:
     """The CSV as numbers, with one line naming the row and the fix for anything unusable.
     Lines starting with '#' are comments."""
-    text = read_text(path, MAX_DATA_BYTES, DataError,
-                     missing="no such file (fit.data: a relative path is relative to the config file's folder)")
-    lines = [(n, line) for n, line in enumerate(text.splitlines(), 1)
-             if line.strip() and not line.lstrip().startswith("#")]
+    text = read_text(
+        path,
+        MAX_DATA_BYTES,
+        DataError,
+        missing="no such file (fit.data: a relative path is relative to the config file's folder)",
+    )
+    lines = [
+        (n, line) for n, line in enumerate(text.splitlines(), 1) if line.strip() and not line.lstrip().startswith("#")
+    ]
     if not lines:
-        raise DataError(f"{path}: empty file: give a header time_s,length_um (creep) or pressure_Pa,length_um "
-                        "(equilibria), then one row per point")
+        raise DataError(
+            f"{path}: empty file: give a header time_s,length_um (creep) or pressure_Pa,length_um "
+            "(equilibria), then one row per point"
+        )
     names = [c.strip() for c in next(csv.reader([lines[0][1]]))]
     kind = _kind(names, path)
     if len(lines) == 1:
@@ -103,10 +106,13 @@ def _kind(names: list[str], path: Path) -> str:
     if len(found) == 1:
         return found[0]
     if found:
-        raise DataError(f"{path}: has both time_s and pressure_Pa columns: keep time_s (creep) or pressure_Pa "
-                        "(equilibria)")
-    raise DataError(f"{path}: missing columns: need time_s,length_um (creep) or pressure_Pa,length_um "
-                    f"(equilibria); the header has {','.join(names)}")
+        raise DataError(
+            f"{path}: has both time_s and pressure_Pa columns: keep time_s (creep) or pressure_Pa (equilibria)"
+        )
+    raise DataError(
+        f"{path}: missing columns: need time_s,length_um (creep) or pressure_Pa,length_um "
+        f"(equilibria); the header has {','.join(names)}"
+    )
 
 
 def _row(path: Path, number: int, line: str, names: list[str], wanted: list[int]) -> list[float]:
@@ -130,8 +136,10 @@ def _check_rows(data: Measured, numbers: list[int]) -> None:
     where = lambda i: f"{data.source} line {numbers[i]}"  # noqa: E731
     for i, L in enumerate(data.length_um):
         if L < 0:
-            raise DataError(f"{where(i)}: length_um = {L:g} is negative: L is measured from the tare state "
-                            "(drop the row or shift the lengths)")
+            raise DataError(
+                f"{where(i)}: length_um = {L:g} is negative: L is measured from the tare state "
+                "(drop the row or shift the lengths)"
+            )
     if data.kind == "equilibria":
         for i, p in enumerate(data.x):
             if p <= 0:
@@ -141,29 +149,41 @@ def _check_rows(data: Measured, numbers: list[int]) -> None:
         if t < 0:
             raise DataError(f"{where(i)}: time_s = {t:g} is negative: time 0 is the start of the suction ramp")
         if i and t <= data.x[i - 1]:
-            raise DataError(f"{where(i)}: time_s = {t:g} does not increase (the row before has {data.x[i - 1]:g}): "
-                            "give the rows in time order, each time once")
+            raise DataError(
+                f"{where(i)}: time_s = {t:g} does not increase (the row before has {data.x[i - 1]:g}): "
+                "give the rows in time order, each time once"
+            )
 
 
 def check_data(data: Measured, scene: Scene) -> None:
     """What a valid CSV must also agree with in the scene."""
     model, fitted = scene.material.model, scene.fit.parameters.fitted
     if data.kind == "creep" and model != "viscoelastic":
-        raise DataError(f"fit.data: {data.source} is a creep curve (time_s) but material.model = '{model}' has no "
-                        "time dependence: use model: viscoelastic with loading.protocol")
-    if data.kind == "equilibria" and model != "neo-hookean":
-        raise DataError(f"fit.data: {data.source} holds equilibria (pressure_Pa) but material.model = '{model}': "
-                        "use model: neo-hookean, or a time_s,length_um creep curve")
+        raise DataError(
+            f"fit.data: {data.source} is a creep curve (time_s) but material.model = '{model}' has no "
+            "time dependence: use model: viscoelastic with loading.protocol"
+        )
+    if data.kind == "equilibria" and model not in ELASTIC_MODELS:
+        raise DataError(
+            f"fit.data: {data.source} holds equilibria (pressure_Pa) but material.model = '{model}': "
+            "use model: neo-hookean or mooney-rivlin, or a time_s,length_um creep curve"
+        )
     if len(data.x) <= len(fitted):
-        raise DataError(f"fit.data: {data.source} has {len(data.x)} rows for {len(fitted)} parameters: "
-                        "give more rows than parameters (the scatter needs at least one left over)")
+        raise DataError(
+            f"fit.data: {data.source} has {len(data.x)} rows for {len(fitted)} parameters: "
+            "give more rows than parameters (the scatter needs at least one left over)"
+        )
     if data.kind == "creep" and data.x[-1] > scene.loading.duration_s * (1 + 1e-12):
-        raise DataError(f"fit.data: time_s = {data.x[-1]:g} in {data.source} is after the end of loading.protocol "
-                        f"({scene.loading.duration_s:g} s): lengthen the hold")
+        raise DataError(
+            f"fit.data: time_s = {data.x[-1]:g} in {data.source} is after the end of loading.protocol "
+            f"({scene.loading.duration_s:g} s): lengthen the hold"
+        )
     tare = scene.loading.tare_pressure_Pa
     if data.kind == "equilibria" and data.x.min() < tare:
-        raise DataError(f"fit.data: pressure_Pa = {data.x.min():g} in {data.source} is below loading.tare_pressure_Pa "
-                        f"= {tare:g}: L is measured from the tare state")
+        raise DataError(
+            f"fit.data: pressure_Pa = {data.x.min():g} in {data.source} is below loading.tare_pressure_Pa "
+            f"= {tare:g}: L is measured from the tare state"
+        )
 
 
 def data_path(config: Path, scene: Scene) -> Path:
@@ -187,31 +207,25 @@ class Solves:
     def states(self, scene: Scene, stop_length: float = math.inf) -> tuple[list, bool]:
         """The converged states, and whether the loading was completed. A solve stops early when
         it fails or when L passes stop_length (beyond it the data have no use for the curve)."""
-        from aspiration.driver import AspirationRun, Equilibrium, RunFailed
-        from aspiration.problem import build_problem
+        from aspiration.api import Simulation, StopSolve
 
         start = time.perf_counter()
-        problem = build_problem(scene, self.geometry)
-        equilibrium = Equilibrium(problem, scene)
-        equilibrium.warned_penetration = self.count > 0  # the penetration warning once per fit
+        simulation = Simulation(scene, geometry=self.geometry)
+        simulation.equilibrium.warned_penetration = self.count > 0  # the penetration warning once per fit
 
         def on_state(state):
             if state.length > stop_length:
-                raise _Overshoot
+                raise StopSolve(f"L/Rp = {state.length:.3f}, past what the data can use")
 
-        run = AspirationRun(scene, problem, equilibrium, on_state)
-        complete, self.stop_reason = False, None
-        try:
-            run.seat()
-            run.load()
-            complete = True
-        except RunFailed as exc:  # the caller says what that means for the fit
-            self.stop_reason = str(exc)
-        except _Overshoot:
-            log.debug("  solve stopped at L/Rp = %.3f, past what the data can use", run.states[-1].length)
+        solution = simulation.solve(on_state)
+        if solution.status == "interrupted":
+            raise KeyboardInterrupt(solution.message)
+        self.stop_reason = solution.message if solution.status == "failed" else None  # the caller says what it means
+        if solution.status == "stopped":
+            log.debug("  solve stopped at %s", solution.message)
         self.count += 1
         self.seconds += time.perf_counter() - start
-        return run.states, complete
+        return solution.states, solution.completed
 
 
 def _overshoot_length(data: Measured, scene: Scene) -> float:
@@ -221,8 +235,13 @@ def _overshoot_length(data: Measured, scene: Scene) -> float:
 
 def _with_material(scene: Scene, **material) -> Scene:
     """A scene variant without re-validation: beta = 0 (no Maxwell mode) is a valid fit value."""
-    return scene.model_copy(update={"material": scene.material.model_copy(update=material), "fit": None,
-                                    "output": scene.output.model_copy(update={"fields": False, "times_s": None})})
+    return scene.model_copy(
+        update={
+            "material": scene.material.model_copy(update=material),
+            "fit": None,
+            "output": scene.output.model_copy(update={"fields": False, "times_s": None}),
+        }
+    )
 
 
 # -- (a) elastic: one continuation over dp/E --------------------------------------------------
@@ -243,10 +262,14 @@ class ElasticModel:
         # near a limit point the continuation can crawl for thousands of states: the fit stops
         # at steps of 1e-3 E instead and uses the curve up to there
         stepping = scene.solver.stepping.model_copy(
-            update={"min_increment": max(scene.solver.stepping.min_increment, MIN_INCREMENT)})
-        variant = variant.model_copy(update={
-            "loading": scene.loading.model_copy(update={"pressures_Pa": [float(s * highest) for s in grid]}),
-            "solver": scene.solver.model_copy(update={"stepping": stepping})})
+            update={"min_increment": max(scene.solver.stepping.min_increment, MIN_INCREMENT)}
+        )
+        variant = variant.model_copy(
+            update={
+                "loading": scene.loading.model_copy(update={"pressures_Pa": [float(s * highest) for s in grid]}),
+                "solver": scene.solver.model_copy(update={"stepping": stepping}),
+            }
+        )
         states, _ = solves.states(variant, _overshoot_length(data, scene))
         if len(states) < 3:
             raise FitFailed(f"the continuation over dp/E stopped after {len(states)} states: see the log")
@@ -257,8 +280,14 @@ class ElasticModel:
         # below this E the largest suction needs s beyond the continuation
         self.lowest_E = max(lowest, data.x.max() / s[-1] * (1 + 1e-9))
         ended = f"where it stopped ({solves.stop_reason})" if solves.stop_reason else "as planned"
-        log.info("continuation over dp/E: %d states from %.4g to %.4g, %s; it covers E >= %.4g Pa", len(states),
-                 s[0], s[-1], ended, self.lowest_E)
+        log.info(
+            "continuation over dp/E: %d states from %.4g to %.4g, %s; it covers E >= %.4g Pa",
+            len(states),
+            s[0],
+            s[-1],
+            ended,
+            self.lowest_E,
+        )
 
     def _g_at(self, s: np.ndarray, derivative: int = 0) -> np.ndarray:
         s = np.asarray(s, dtype=float)
@@ -311,8 +340,17 @@ class CreepCurve:
 class CreepModel:
     """L(t; E, beta, lambda) = f_{E,beta}((t - r/2)/lambda + r/(2 lambda_a)) (see the module)."""
 
-    def __init__(self, scene: Scene, data: Measured, solves: Solves, anchor_s: float, lowest_relaxation_s: float,
-                 derivative_step: float, bounds: dict[str, list[float]], cache: dict):
+    def __init__(
+        self,
+        scene: Scene,
+        data: Measured,
+        solves: Solves,
+        anchor_s: float,
+        lowest_relaxation_s: float,
+        derivative_step: float,
+        bounds: dict[str, list[float]],
+        cache: dict,
+    ):
         ramp = scene.loading.protocol[0]
         self.scene, self.solves, self.cache = scene, solves, cache
         self.times, self.suction_Pa, self.ramp_s = data.x, ramp.ramp_to_Pa, ramp.over_s
@@ -352,10 +390,20 @@ class CreepModel:
         variant = variant.model_copy(update={"loading": self.scene.loading.model_copy(update={"protocol": protocol})})
         t0 = time.perf_counter()
         states, complete = self.solves.states(variant, self.stop_length)
-        ended = f", stopped at {states[-1].time:.4g} lambda ({self.solves.stop_reason})" if self.solves.stop_reason else ""
-        log.info("solve %d: E = %.5g Pa, beta = %.5g (ramp %.3g lambda, to %.3g lambda): %d states, %.1f s%s",
-                 self.solves.count, youngs_Pa, beta, self.ramp_theta, end, len(states), time.perf_counter() - t0,
-                 ended)
+        ended = (
+            f", stopped at {states[-1].time:.4g} lambda ({self.solves.stop_reason})" if self.solves.stop_reason else ""
+        )
+        log.info(
+            "solve %d: E = %.5g Pa, beta = %.5g (ramp %.3g lambda, to %.3g lambda): %d states, %.1f s%s",
+            self.solves.count,
+            youngs_Pa,
+            beta,
+            self.ramp_theta,
+            end,
+            len(states),
+            time.perf_counter() - t0,
+            ended,
+        )
         return CreepCurve(np.array([s.time for s in states]), np.array([s.length for s in states]), complete)
 
     def lengths(self, values: dict, times: np.ndarray | None = None) -> np.ndarray:
@@ -394,8 +442,15 @@ class Pass:
     message: str
 
 
-def least_squares_pass(model, target: np.ndarray, fitted: dict[str, FitParameter], fixed: dict[str, float],
-                       start: dict[str, float], settings, rp_um: float) -> Pass:
+def least_squares_pass(
+    model,
+    target: np.ndarray,
+    fitted: dict[str, FitParameter],
+    fixed: dict[str, float],
+    start: dict[str, float],
+    settings,
+    rp_um: float,
+) -> Pass:
     """Bounded trust-region least squares (scipy's trf, which backs off from undefined points);
     target and residuals in L/Rp, logged in um (rp_um)."""
     from scipy.optimize import least_squares
@@ -409,23 +464,43 @@ def least_squares_pass(model, target: np.ndarray, fitted: dict[str, FitParameter
 
     def residuals(x):
         r = model.lengths(values(x)) - target
-        log.info("  %s: rms %.4g um", ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, x)),
-                 rp_um * math.sqrt(np.mean(r**2)) if np.all(np.isfinite(r)) else math.nan)
+        log.info(
+            "  %s: rms %.4g um",
+            ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, x)),
+            rp_um * math.sqrt(np.mean(r**2)) if np.all(np.isfinite(r)) else math.nan,
+        )
         return r
 
     x0 = np.clip([start[n] for n in names], lower, upper)
     try:
-        result = least_squares(residuals, x0, jac=lambda x: model.jacobian(values(x), names), bounds=(lower, upper),
-                               method="trf", x_scale="jac", xtol=settings.tolerance, ftol=settings.tolerance,
-                               max_nfev=settings.max_evaluations)
+        result = least_squares(
+            residuals,
+            x0,
+            jac=lambda x: model.jacobian(values(x), names),
+            bounds=(lower, upper),
+            method="trf",
+            x_scale="jac",
+            xtol=settings.tolerance,
+            ftol=settings.tolerance,
+            max_nfev=settings.max_evaluations,
+        )
     except ValueError as exc:
         if "not finite" not in str(exc):
             raise
-        raise FitFailed("the model is undefined at the initial values (a solve did not reach the data's lengths): "
-                        "start closer, e.g. from the (S1)/(S2) estimates") from None
+        raise FitFailed(
+            "the model is undefined at the initial values (a solve did not reach the data's lengths): "
+            "start closer, e.g. from the (S1)/(S2) estimates"
+        ) from None
     stderr = standard_errors(result.jac, result.fun)
-    return Pass(values(result.x), dict(zip(names, stderr)), result.fun, result.jac, result.nfev,
-                result.status > 0, result.message)
+    return Pass(
+        values(result.x),
+        dict(zip(names, stderr)),
+        result.fun,
+        result.jac,
+        result.nfev,
+        result.status > 0,
+        result.message,
+    )
 
 
 def standard_errors(jacobian: np.ndarray, residuals: np.ndarray) -> np.ndarray:
@@ -465,9 +540,11 @@ class FitResult:
         lowest = getattr(self.model, "lowest_E", None)  # elastic fits: where the continuation's reach ends
         E = self.fit.values.get("youngs_modulus_Pa")
         if lowest is not None and E <= lowest * (1 + 1e-6):
-            return (f"youngs_modulus_Pa = {E:.5g} is the lowest E the continuation over dp/E covers (it stopped at "
-                    f"dp/E = {self.model.s_range[1]:.4g}): a softer cell would need a larger aspiration than the "
-                    "solver reached")
+            return (
+                f"youngs_modulus_Pa = {E:.5g} is the lowest E the continuation over dp/E covers (it stopped at "
+                f"dp/E = {self.model.s_range[1]:.4g}): a softer cell would need a larger aspiration than the "
+                "solver reached"
+            )
         return None
 
     @property
@@ -492,8 +569,11 @@ def fit_scene(scene: Scene, data: Measured, comm: MPI.Comm = MPI.COMM_WORLD) -> 
 def _fit(scene: Scene, data: Measured, comm: MPI.Comm) -> FitResult:
     start = time.perf_counter()
     fitted, material = scene.fit.parameters.fitted, scene.material
-    fixed = {n: getattr(material, n) for n in ("youngs_modulus_Pa", "beta", "relaxation_time_s")
-             if n not in fitted and hasattr(material, n)}
+    fixed = {
+        n: getattr(material, n)
+        for n in ("youngs_modulus_Pa", "beta", "relaxation_time_s")
+        if n not in fitted and hasattr(material, n)
+    }
     initial = {n: p.initial for n, p in fitted.items()}
     target = data.length_um / scene.pipette.inner_radius_um
     solves = Solves(scene, comm)
@@ -501,18 +581,26 @@ def _fit(scene: Scene, data: Measured, comm: MPI.Comm) -> FitResult:
         outcome, model, check, passes = _fit_elastic(scene, data, solves, fitted, fixed, initial, target)
     else:
         outcome, model, check, passes = _fit_creep(scene, data, solves, fitted, fixed, initial, target)
-    return FitResult(scene, data, outcome, model, check, passes, solves.count, solves.seconds,
-                     time.perf_counter() - start)
+    return FitResult(
+        scene, data, outcome, model, check, passes, solves.count, solves.seconds, time.perf_counter() - start
+    )
 
 
 def _fit_elastic(scene, data, solves, fitted, fixed, initial, target):
     model = ElasticModel(scene, data, solves, fitted["youngs_modulus_Pa"].bounds)
     bounds = fitted["youngs_modulus_Pa"].bounds
     if model.lowest_E > bounds[0]:  # the continuation did not reach the largest dp / lower bound
-        log.info("the search for youngs_modulus_Pa stays above %.4g Pa, the lowest E the continuation covers "
-                 "(its lower bound is %.4g Pa)", model.lowest_E, bounds[0])
-        fitted = {"youngs_modulus_Pa": FitParameter.model_construct(initial=initial["youngs_modulus_Pa"],
-                                                                     bounds=[model.lowest_E, bounds[1]])}
+        log.info(
+            "the search for youngs_modulus_Pa stays above %.4g Pa, the lowest E the continuation covers "
+            "(its lower bound is %.4g Pa)",
+            model.lowest_E,
+            bounds[0],
+        )
+        fitted = {
+            "youngs_modulus_Pa": FitParameter.model_construct(
+                initial=initial["youngs_modulus_Pa"], bounds=[model.lowest_E, bounds[1]]
+            )
+        }
     outcome = least_squares_pass(model, target, fitted, fixed, initial, scene.fit, scene.pipette.inner_radius_um)
     return outcome, model, _check_elastic(scene, data, solves, model, outcome), 1
 
@@ -529,9 +617,13 @@ def _check_elastic(scene, data, solves, model, outcome) -> dict:
     direct = np.array([s.length for s in states if s.requested][1:])
     interpolated = model.lengths(outcome.values, np.array(pressures[: len(direct)]))
     error = float(np.max(np.abs(direct - interpolated))) if len(direct) else math.nan
-    return {"what": "a direct solve at the fitted E, seated at the real tare, against the continuation over dp/E",
-            "max_error_um": error * scene.pipette.inner_radius_um, "points": len(direct),
-            "dp_over_E_range": [float(v) for v in model.s_range], "lowest_youngs_modulus_Pa": model.lowest_E}
+    return {
+        "what": "a direct solve at the fitted E, seated at the real tare, against the continuation over dp/E",
+        "max_error_um": error * scene.pipette.inner_radius_um,
+        "points": len(direct),
+        "dp_over_E_range": [float(v) for v in model.s_range],
+        "lowest_youngs_modulus_Pa": model.lowest_E,
+    }
 
 
 def _fit_creep(scene, data, solves, fitted, fixed, initial, target):
@@ -548,9 +640,13 @@ def _fit_creep(scene, data, solves, fitted, fixed, initial, target):
         check = _check_creep(scene, data, solves, model, outcome, cache, lowest, bounds)
         if not lam_fitted or check["accepted"] or passes == MAX_PASSES:
             return outcome, model, check, passes
-        log.info("time rescaling error %.3g um would shift the parameters by %s: the anchor moves to lambda = %.5g s "
-                 "and the fit repeats", check["max_error_um"],
-                 ", ".join(f"{v:+.3g}" for v in check["parameter_shift"].values()), outcome.values["relaxation_time_s"])
+        log.info(
+            "time rescaling error %.3g um would shift the parameters by %s: the anchor moves to lambda = %.5g s "
+            "and the fit repeats",
+            check["max_error_um"],
+            ", ".join(f"{v:+.3g}" for v in check["parameter_shift"].values()),
+            outcome.values["relaxation_time_s"],
+        )
         anchor, start = outcome.values["relaxation_time_s"], outcome.values
 
 
@@ -566,11 +662,14 @@ def _check_creep(scene, data, solves, model, outcome, cache, lowest, bounds) -> 
     names = list(outcome.stderr)
     of_stderr, relative = RESCALING_TOLERANCE
     allowed = [max(of_stderr * outcome.stderr[n], relative * abs(values[n])) for n in names]
-    return {"what": "a solve with the ramp at the fitted lambda (no rescaling) against the fitted curve",
-            "anchor_relaxation_time_s": model.anchor_s, "ramp_over_relaxation_time": scene.loading.protocol[0].over_s / lam,
-            "max_error_um": float(np.nanmax(np.abs(difference))) * scene.pipette.inner_radius_um,
-            "parameter_shift": dict(zip(names, map(float, shift))),
-            "accepted": bool(np.all(np.abs(shift) <= allowed))}
+    return {
+        "what": "a solve with the ramp at the fitted lambda (no rescaling) against the fitted curve",
+        "anchor_relaxation_time_s": model.anchor_s,
+        "ramp_over_relaxation_time": scene.loading.protocol[0].over_s / lam,
+        "max_error_um": float(np.nanmax(np.abs(difference))) * scene.pipette.inner_radius_um,
+        "parameter_shift": dict(zip(names, map(float, shift))),
+        "accepted": bool(np.all(np.abs(shift) <= allowed)),
+    }
 
 
 # -- the classic half-space estimates (S1), (S2) ----------------------------------------------
@@ -590,8 +689,12 @@ def classic_estimates(scene: Scene, data: Measured) -> dict:
         E = 3 * WALL_FACTOR / (2 * math.pi * slope)
         return {"theret": {"what": "(S2) through the origin, dp counted from the tare", "youngs_modulus_Pa": E}}
     step = creep_step_Pa(scene)
-    classic = {"theret": {"what": "(S2) at the last length, dp the step above the tare",
-                          "youngs_modulus_Pa": 3 * WALL_FACTOR * step / (2 * math.pi * L[-1]) if L[-1] > 0 else None}}
+    classic = {
+        "theret": {
+            "what": "(S2) at the last length, dp the step above the tare",
+            "youngs_modulus_Pa": 3 * WALL_FACTOR * step / (2 * math.pi * L[-1]) if L[-1] > 0 else None,
+        }
+    }
     if len(L) > 3:  # three parameters and a scatter
         classic["sato"] = _sato_fit(data.x, L, step)
     return classic
@@ -616,8 +719,15 @@ def _sato_fit(t: np.ndarray, L: np.ndarray, step_Pa: float) -> dict:
         return sato_length_over_Rp(t, step_Pa, k1, k2, tau) - L
 
     k1, k2, tau = np.exp(least_squares(residuals, x0, method="lm").x)
-    return {"what": "(S1) fitted to the data, t from the start of the step", "k1_Pa": k1, "k2_Pa": k2, "tau_s": tau,
-            "youngs_modulus_Pa": 1.5 * k1, "beta": k2 / k1, "relaxation_time_s": tau * k1 / (k1 + k2)}
+    return {
+        "what": "(S1) fitted to the data, t from the start of the step",
+        "k1_Pa": k1,
+        "k2_Pa": k2,
+        "tau_s": tau,
+        "youngs_modulus_Pa": 1.5 * k1,
+        "beta": k2 / k1,
+        "relaxation_time_s": tau * k1 / (k1 + k2),
+    }
 
 
 def classic_curve(classic: dict, scene: Scene, data: Measured, x: np.ndarray) -> np.ndarray:
@@ -644,20 +754,35 @@ def summary(result: FitResult, classic: dict) -> dict:
         "message": result.limit or fit.message,
         "model": result.scene.material.model,
         "data": {"path": result.data.source, "kind": result.data.kind, "points": len(r_um)},
-        "parameters": {n: {"value": fit.values[n], "stderr": fit.stderr[n], "initial": p.initial,
-                           "bounds": p.bounds, "at_bound": _at_bound(fit.values[n], p.bounds)}
-                       for n, p in fitted.items()},
-        "fixed": {n: v for n, v in result.scene.material.model_dump().items()
-                  if n not in fitted and n != "model"},
+        "parameters": {
+            n: {
+                "value": fit.values[n],
+                "stderr": fit.stderr[n],
+                "initial": p.initial,
+                "bounds": p.bounds,
+                "at_bound": _at_bound(fit.values[n], p.bounds),
+            }
+            for n, p in fitted.items()
+        },
+        "fixed": {n: v for n, v in result.scene.material.model_dump().items() if n not in fitted and n != "model"},
         "correlation": _correlation(fit.jacobian),
-        "residual": {"rms_um": float(np.sqrt(np.mean(r_um**2))), "max_abs_um": float(np.max(np.abs(r_um))),
-                     "sigma_um": scatter(r_um, len(fitted)), "sum_of_squares_um2": float(r_um @ r_um),
-                     "degrees_of_freedom": len(r_um) - len(fitted)},
+        "residual": {
+            "rms_um": float(np.sqrt(np.mean(r_um**2))),
+            "max_abs_um": float(np.max(np.abs(r_um))),
+            "sigma_um": scatter(r_um, len(fitted)),
+            "sum_of_squares_um2": float(r_um @ r_um),
+            "degrees_of_freedom": len(r_um) - len(fitted),
+        },
         "classic": classic,
         "check": result.check,
         "warnings": result.warnings,
-        "cost": {"passes": result.passes, "evaluations": fit.evaluations, "solves": result.solves,
-                 "solve_s": result.solve_seconds, "wall_time_s": result.wall_seconds},
+        "cost": {
+            "passes": result.passes,
+            "evaluations": fit.evaluations,
+            "solves": result.solves,
+            "solve_s": result.solve_seconds,
+            "wall_time_s": result.wall_seconds,
+        },
         "inputs": result.scene.model_dump(mode="json"),
         "versions": versions(),
     }
@@ -714,13 +839,19 @@ def _plot(path: Path, result: FitResult, classic: dict) -> None:
 
     Rp, data = result.scene.pipette.inner_radius_um, result.data
     grid, fitted = dense_curve(result)
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True, height_ratios=[3, 1],
-                                      constrained_layout=True)
+    fig, (top, bottom) = plt.subplots(
+        2, 1, figsize=(6.4, 5.6), sharex=True, height_ratios=[3, 1], constrained_layout=True
+    )
     top.plot(data.x, data.length_um, "o", ms=3, mfc="none", color="0.3", label="data")
     top.plot(grid, fitted * Rp, "-", color="C0", label="finite elements, " + _parameter_label(result))
     half_space = "(S1) Sato" if data.kind == "creep" else "(S2) Theret"
-    top.plot(grid, classic_curve(classic, result.scene, data, grid) * Rp, "--", color="C1",
-             label=f"half space {half_space}, " + _classic_label(classic, data))
+    top.plot(
+        grid,
+        classic_curve(classic, result.scene, data, grid) * Rp,
+        "--",
+        color="C1",
+        label=f"half space {half_space}, " + _classic_label(classic, data),
+    )
     top.set_ylabel("aspiration length L (µm)")
     top.legend(fontsize=8, loc="lower right")
     top.set_title(f"{Path(data.source).name}: {result.status}", fontsize=10)
@@ -775,8 +906,11 @@ def main(args: argparse.Namespace) -> int:
     classic = classic_estimates(scene, data)
     write_outputs(out, result, classic, comm)
     _report(result, classic, out)
-    return EXIT_OK if result.limit is None else report_error(
-        f"the fit is not a free minimum: {result.limit} (fit.json has where it stopped)", EXIT_FAILED)
+    return (
+        EXIT_OK
+        if result.limit is None
+        else report_error(f"the fit is not a free minimum: {result.limit} (fit.json has where it stopped)", EXIT_FAILED)
+    )
 
 
 def _inputs(args: argparse.Namespace) -> tuple[Scene, Measured, Path]:
@@ -798,5 +932,7 @@ def _report(result: FitResult, classic: dict, out: Path) -> None:
     Rp = result.scene.pipette.inner_radius_um
     lines = [f"{n} = {result.fit.values[n]:.5g} +- {result.fit.stderr[n]:.2g}" for n in result.fit.stderr]
     sigma = scatter(result.fit.residuals, len(result.fit.stderr)) * Rp
-    say(f"{result.status}: {', '.join(lines)}; scatter {sigma:.3g} um; {result.solves} solves, "
-         f"{result.wall_seconds:.0f} s; results in {out}")
+    say(
+        f"{result.status}: {', '.join(lines)}; scatter {sigma:.3g} um; {result.solves} solves, "
+        f"{result.wall_seconds:.0f} s; results in {out}"
+    )

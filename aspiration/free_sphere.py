@@ -12,12 +12,15 @@ if TYPE_CHECKING:
 def free_sphere_stretch_of(scene: Scene) -> float:
     """The stretch l of the scene's cell, free, under its cortical tension alone."""
     from aspiration.scales import Scales
-    from forms.neo_hookean import VOLUMETRIC_ENERGIES
+    from forms.solid import VOLUMETRIC_ENERGIES
 
     material, scales = scene.material, Scales.of(scene)
-    return free_sphere_stretch(VOLUMETRIC_ENERGIES[material.volumetric], material.inverse_bulk_over_shear,
-                               scales.tension(material.cortical_tension_N_per_m),
-                               scales.length(scene.cell.diameter_um / 2))
+    return free_sphere_stretch(
+        VOLUMETRIC_ENERGIES[material.volumetric],
+        material.inverse_bulk_over_shear,
+        scales.tension(material.cortical_tension_N_per_m),
+        scales.length(scene.cell.diameter_um / 2),
+    )
 
 
 def free_sphere_stretch(energy, inverse_bulk: float, tension: float, radius: float) -> float:
@@ -36,8 +39,10 @@ def free_sphere_stretch(energy, inverse_bulk: float, tension: float, radius: flo
     for upper, lower in zip(grid, grid[1:]):
         if imbalance(lower) >= 0:
             return _bisect(imbalance, lower, upper)
-    raise ValueError(f"a surface tension of {tension:g} G Rp crushes the sphere of radius {radius:g} Rp: "
-                     "no homogeneous equilibrium with l > 0.005")
+    raise ValueError(
+        f"a surface tension of {tension:g} G Rp crushes the sphere of radius {radius:g} Rp: "
+        "no homogeneous equilibrium with l > 0.005"
+    )
 
 
 def _bisect(f, lower: float, upper: float) -> float:

@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+import dolfinx_solver  # noqa: F401
+
+import dolfinx
 import ufl
 from mpi4py import MPI
-
-import dolfinx_solver  # noqa: F401
-import dolfinx
 
 from aspiration.config import Scene
 from aspiration.scales import Scales
@@ -50,8 +50,9 @@ class Geometry:
 
     @cached_property
     def ds(self) -> ufl.Measure:
-        return ufl.Measure("ds", self.mesh, subdomain_data=self.facet_tags,
-                           metadata={"quadrature_degree": SURFACE_QUADRATURE_DEGREE})
+        return ufl.Measure(
+            "ds", self.mesh, subdomain_data=self.facet_tags, metadata={"quadrature_degree": SURFACE_QUADRATURE_DEGREE}
+        )
 
     @property
     def ds_contact(self) -> ufl.Measure:
@@ -70,8 +71,9 @@ class Geometry:
 def pipette_wall(scene: Scene) -> PipetteWall:
     """The scene's pipette wall in units of Rp."""
     scales, p = Scales.of(scene), scene.pipette
-    return PipetteWall(1.0 + scales.length(p.wall_um), scales.length(p.corner_um), scales.length(p.outer_corner_um),
-                       p.fillet_exponent)
+    return PipetteWall(
+        1.0 + scales.length(p.wall_um), scales.length(p.corner_um), scales.length(p.outer_corner_um), p.fillet_exponent
+    )
 
 
 def build_geometry(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Geometry:

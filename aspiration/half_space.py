@@ -11,8 +11,9 @@ WALL_FACTOR = 2.1  # Phi in (S1)-(S2)
 AVERAGE_CELL = {"k1_Pa": 240.0, "k2_Pa": 160.0, "tau_s": 33.0}
 
 
-def sato_length_over_Rp(time_s, pressure_Pa: float, k1_Pa: float, k2_Pa: float, tau_s: float,
-                        wall_factor: float = WALL_FACTOR) -> np.ndarray:
+def sato_length_over_Rp(
+    time_s, pressure_Pa: float, k1_Pa: float, k2_Pa: float, tau_s: float, wall_factor: float = WALL_FACTOR
+) -> np.ndarray:
     """(S1): L/Rp = Phi dp / (pi k1) (1 - k2 / (k1 + k2) exp(-t / tau))."""
     t = np.asarray(time_s, dtype=float)
     return wall_factor * pressure_Pa / (math.pi * k1_Pa) * (1 - k2_Pa / (k1_Pa + k2_Pa) * np.exp(-t / tau_s))
@@ -26,8 +27,9 @@ def theret_length_over_Rp(pressure_Pa, youngs_modulus_Pa: float, wall_factor: fl
 RAMP_PIECES = 64  # a ramp enters the superposition as this many small steps
 
 
-def sato_history_length_over_Rp(time_s, history_s, history_Pa, k1_Pa: float, k2_Pa: float, tau_s: float,
-                                wall_factor: float = WALL_FACTOR) -> np.ndarray:
+def sato_history_length_over_Rp(
+    time_s, history_s, history_Pa, k1_Pa: float, k2_Pa: float, tau_s: float, wall_factor: float = WALL_FACTOR
+) -> np.ndarray:
     """(S1) for a suction history by superposition (the standard linear solid is linear): L/Rp
     = Phi / pi sum_i dp_i J(t - t_i), with the creep compliance J of (S1). The history is piecewise
     linear through (history_s, history_Pa), L measured from its first suction; a ramp is cut
@@ -43,8 +45,9 @@ def sato_history_length_over_Rp(time_s, history_s, history_Pa, k1_Pa: float, k2_
     if not steps_t:
         return np.zeros_like(t)
     elapsed = t[:, None] - np.array(steps_t)[None, :]
-    compliance = np.where(elapsed >= 0, (1 - k2_Pa / (k1_Pa + k2_Pa) * np.exp(-np.maximum(elapsed, 0) / tau_s)) / k1_Pa,
-                          0.0)
+    compliance = np.where(
+        elapsed >= 0, (1 - k2_Pa / (k1_Pa + k2_Pa) * np.exp(-np.maximum(elapsed, 0) / tau_s)) / k1_Pa, 0.0
+    )
     return wall_factor / math.pi * compliance @ np.array(steps_dp)
 
 

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-from mpi4py import MPI
-
 import dolfinx_solver  # noqa: F401
+
+import numpy as np
 from dolfinx import fem
+from mpi4py import MPI
 
 from forms.maxwell import MaxwellMode
 
@@ -26,8 +26,9 @@ class RateMonitor:
     """Local error ~ coefficient dt^order |r_{n+1} - r_n| / mean(dt_n, dt_{n+1}) for a rate r
     sampled at the quadrature points; a step factor (tol / error)^(1/order) follows."""
 
-    def __init__(self, rate: fem.Expression, space: fem.FunctionSpace, *, order: int, coefficient: float,
-                 tolerance: float):
+    def __init__(
+        self, rate: fem.Expression, space: fem.FunctionSpace, *, order: int, coefficient: float, tolerance: float
+    ):
         self._expression, self._values = rate, fem.Function(space)
         self.order, self.coefficient, self.tolerance = order, coefficient, tolerance
         self._last: tuple[np.ndarray, float] | None = None

@@ -65,6 +65,6 @@ class WarningTally(logging.Handler):
             return
         total = sum(self.counts.values())
         log = logging.getLogger("aspiration")
-        log.warning("%d warning%s during %s (counted in its summary):", total, "s"[total == 1:], what)
+        log.warning("%d warning%s during %s (counted in its summary):", total, "s"[total == 1 :], what)
         for message, count in self.counts.items():
             log.warning("  %s%s", message, f" ({count} times)" if count > 1 else "")

@@ -23,13 +23,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import dolfinx_solver  # noqa: F401
+
 import numpy as np
 import ufl
-from mpi4py import MPI
-
-import dolfinx_solver  # noqa: F401
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from aspiration.config import NewtonSettings
@@ -70,8 +70,17 @@ class SolverStats:
 class NewtonSolver:
     """One compiled residual/Jacobian pair, its matrix and LU solver, built once and reused."""
 
-    def __init__(self, residual, w: fem.Function, bcs, *, prefix: str, settings: NewtonSettings,
-                 linear_solver: str = "mumps", jit_options: dict | None = None):
+    def __init__(
+        self,
+        residual,
+        w: fem.Function,
+        bcs,
+        *,
+        prefix: str,
+        settings: NewtonSettings,
+        linear_solver: str = "mumps",
+        jit_options: dict | None = None,
+    ):
         self.w, self.bcs, self.settings = w, list(bcs), settings
         options = {"scalar_type": PETSc.ScalarType}
         self.residual_form = fem.form(residual, form_compiler_options=options, jit_options=jit_options)
@@ -127,13 +136,19 @@ class NewtonSolver:
         if not report.converged:
             w.x.array[:] = start
             w.x.scatter_forward()
-        report = NewtonReport(report.converged, report.iterations, report.reason, report.residual_norms,
-                              time.perf_counter() - t0, report.damping)
+        report = NewtonReport(
+            report.converged,
+            report.iterations,
+            report.reason,
+            report.residual_norms,
+            time.perf_counter() - t0,
+            report.damping,
+        )
         self._record(report)
         return report
 
     def _iterate(self, seconds: float) -> NewtonReport:
-        s, w = self.settings, self.w
+        s = self.settings
         norms = [self.residual_norm()]
         damping: list[float] = []
 
@@ -206,3 +221,9 @@ def _lu_solver(A: PETSc.Mat, prefix: str, linear_solver: str) -> PETSc.KSP:
         pc.getFactorMatrix().setMumpsIcntl(8, 0)
     ksp.setErrorIfNotConverged(False)
     return ksp
+
+
+def newton_effort(reports: list[NewtonReport]) -> int:
+    """What the step controllers compare with their target: the iterations of the hardest single
+    Newton solve of the step (a seal re-solve restarts next to the solution)."""
+    return max((r.iterations for r in reports), default=0)

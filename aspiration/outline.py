@@ -29,8 +29,9 @@ def pipette_outline(pipette: Pipette, height_over_Rp: float = HEIGHT_OVER_RP) ->
     the bore, around the mouth rounding, along the end face, around the outer rounding, up the
     outside (the closing edge across the top is implied)."""
     rp = pipette.inner_radius_um
-    wall = PipetteWall(1.0 + pipette.wall_um / rp, pipette.corner_um / rp, pipette.outer_corner_um / rp,
-                       pipette.fillet_exponent)
+    wall = PipetteWall(
+        1.0 + pipette.wall_um / rp, pipette.corner_um / rp, pipette.outer_corner_um / rp, pipette.fillet_exponent
+    )
     return [(float(r) * rp, float(z) * rp) for r, z in wall.outline(height_over_Rp, FILLET_SEGMENTS)]
 
 

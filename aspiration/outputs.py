@@ -12,17 +12,27 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from mpi4py import MPI
-
 import dolfinx_solver  # noqa: F401
+
 import dolfinx
 from dolfinx import fem
 from dolfinx.io import VTKFile, XDMFFile
+from mpi4py import MPI
 
 CSV_COLUMNS = (
-    "step", "time_s", "pressure_Pa", "length_um", "length_over_Rp", "newton_iterations",
-    "requested", "penetration_over_Rp", "seal_radius_um", "volume_change", "max_stretch",
-    "fluid_outflow_um3_per_s", "fluid_expelled_um3",
+    "step",
+    "time_s",
+    "pressure_Pa",
+    "length_um",
+    "length_over_Rp",
+    "newton_iterations",
+    "requested",
+    "penetration_over_Rp",
+    "seal_radius_um",
+    "volume_change",
+    "max_stretch",
+    "fluid_outflow_um3_per_s",
+    "fluid_expelled_um3",
 )
 
 
@@ -57,7 +67,7 @@ class CsvLog:
     """One row per converged state, flushed at once (rank 0 writes)."""
 
     def __init__(self, path: Path, comm: MPI.Comm):
-        self._file = open(path, "w", newline="") if comm.rank == 0 else None  # noqa: SIM115
+        self._file = open(path, "w", newline="") if comm.rank == 0 else None
         self._writer = csv.DictWriter(self._file, CSV_COLUMNS) if self._file else None
         if self._writer:
             self._writer.writeheader()
@@ -140,10 +150,13 @@ class FieldLog:
         if self._comm.rank != 0:
             return
         stem = self._pvd.stem
-        entries = "".join(f'    <DataSet timestep="{t!r}" part="0" file="{stem}{i:06d}.pvtu" />\n'
-                          for i, t in enumerate(self.written))
-        text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="1.0">\n  <Collection>\n'
-                f"{entries}  </Collection>\n</VTKFile>\n")
+        entries = "".join(
+            f'    <DataSet timestep="{t!r}" part="0" file="{stem}{i:06d}.pvtu" />\n' for i, t in enumerate(self.written)
+        )
+        text = (
+            '<?xml version="1.0"?>\n<VTKFile type="Collection" version="1.0">\n  <Collection>\n'
+            f"{entries}  </Collection>\n</VTKFile>\n"
+        )
         partial = self._pvd.with_suffix(".pvd.partial")
         partial.write_text(text)
         partial.replace(self._pvd)  # atomic: a reader never sees half an index

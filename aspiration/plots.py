@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 import json
 import logging
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,17 +15,17 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from aspiration.config import ConfigError, Pipette, parse_scene, read_text  # noqa: E402
-from aspiration.outline import pipette_outline  # noqa: E402
-from aspiration.half_space import (  # noqa: E402
+from aspiration.config import ConfigError, Pipette, parse_scene, read_text
+from aspiration.half_space import (
     WALL_FACTOR,
     sato_history_length_over_Rp,
     standard_linear_solid,
     theret_length_over_Rp,
 )
+from aspiration.outline import pipette_outline
 
 log = logging.getLogger("aspiration")
 
@@ -132,21 +132,43 @@ def _half_space_curves(scene, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarra
     tare = loading.tare_pressure_Pa
     if loading.protocol is None:
         p = np.linspace(tare, max(loading.pressures_Pa), 200)
-        return [(p, theret_length_over_Rp(p - tare, m.youngs_modulus_Pa), "--",
-                 f"half space (S2), {phi}, E = {m.youngs_modulus_Pa:g} Pa")]
+        return [
+            (
+                p,
+                theret_length_over_Rp(p - tare, m.youngs_modulus_Pa),
+                "--",
+                f"half space (S2), {phi}, E = {m.youngs_modulus_Pa:g} Pa",
+            )
+        ]
     times, suctions = loading.suction_history()
     t = np.unique(np.concatenate([np.linspace(0.0, times[-1], 600), np.geomspace(1e-4, times[-1], 300), times]))
     dp = np.interp(t, times, suctions) - tare  # a step's time shows the value after it
     if m.model == "biphasic":
         solid = m.shear_modulus_Pa * (1 + (m.beta or 0.0))  # the skeleton's instantaneous shear modulus
-        return [(t, theret_length_over_Rp(dp, 3 * solid), ":",
-                 f"half space (S2), {phi}, undrained: incompressible, E = 3 G = {3 * solid:.4g} Pa"),
-                (t, theret_length_over_Rp(dp, m.youngs_modulus_Pa), "--",
-                 f"half space (S2), {phi}, drained: E = {m.youngs_modulus_Pa:g} Pa of the skeleton")]
+        return [
+            (
+                t,
+                theret_length_over_Rp(dp, 3 * solid),
+                ":",
+                f"half space (S2), {phi}, undrained: incompressible, E = 3 G = {3 * solid:.4g} Pa",
+            ),
+            (
+                t,
+                theret_length_over_Rp(dp, m.youngs_modulus_Pa),
+                "--",
+                f"half space (S2), {phi}, drained: E = {m.youngs_modulus_Pa:g} Pa of the skeleton",
+            ),
+        ]
     sls = standard_linear_solid(m.youngs_modulus_Pa, m.beta, m.relaxation_time_s)
-    return [(t, sato_history_length_over_Rp(t, times, suctions, **sls), "--",
-             f"half space (S1), {phi}, this cell: k1 = {sls['k1_Pa']:.4g} Pa, k2 = {sls['k2_Pa']:.4g} Pa, "
-             f"τ = {sls['tau_s']:.3g} s")]
+    return [
+        (
+            t,
+            sato_history_length_over_Rp(t, times, suctions, **sls),
+            "--",
+            f"half space (S1), {phi}, this cell: k1 = {sls['k1_Pa']:.4g} Pa, k2 = {sls['k2_Pa']:.4g} Pa, "
+            f"τ = {sls['tau_s']:.3g} s",
+        )
+    ]
 
 
 def _run_title(scene, summary: dict) -> str:
@@ -157,8 +179,10 @@ def _run_title(scene, summary: dict) -> str:
         parts.append(f"β = {m.beta:g}, λ = {m.relaxation_time_s:g} s")
     if m.model == "biphasic":
         parts.append(f"k = {m.permeability_m4_per_Ns:.3g} m⁴/(N·s)")
-    geometry = (f"Dc = {c.cell.diameter_um:g} µm, Dp = {c.pipette.inner_diameter_um:g} µm, "
-                f"tare {c.loading.tare_pressure_Pa:g} Pa")
+    geometry = (
+        f"Dc = {c.cell.diameter_um:g} µm, Dp = {c.pipette.inner_diameter_um:g} µm, "
+        f"tare {c.loading.tare_pressure_Pa:g} Pa"
+    )
     title = ", ".join(parts) + "\n" + geometry
     status = summary.get("status", "completed")
     if status != "completed":
@@ -179,12 +203,13 @@ ODD_UNDER_MIRROR = {"r", "rz", "zr"}  # change sign in the mirror image r -> -r
 # centre) cut into linear triangles, so that every node is drawn with its own value.
 SUBTRIANGLES = {
     "Triangle_6": ((0, 3, 5), (3, 1, 4), (5, 4, 2), (3, 4, 5)),
-    "Quadrilateral_9": ((0, 4, 8), (0, 8, 7), (4, 1, 5), (4, 5, 8),
-                        (8, 5, 2), (8, 2, 6), (7, 8, 6), (7, 6, 3)),
+    "Quadrilateral_9": ((0, 4, 8), (0, 8, 7), (4, 1, 5), (4, 5, 8), (8, 5, 2), (8, 2, 6), (7, 8, 6), (7, 6, 3)),
 }
 NODES_PER_CELL = {"Triangle_6": 6, "Quadrilateral_9": 9}
-EDGE_MIDPOINTS = {"Triangle_6": ((3, 0, 1), (4, 1, 2), (5, 2, 0)),
-                  "Quadrilateral_9": ((4, 0, 1), (5, 1, 2), (6, 2, 3), (7, 3, 0))}
+EDGE_MIDPOINTS = {
+    "Triangle_6": ((3, 0, 1), (4, 1, 2), (5, 2, 0)),
+    "Quadrilateral_9": ((4, 0, 1), (5, 1, 2), (6, 2, 3), (7, 3, 0)),
+}
 
 
 class NoFields(ResultsError):
@@ -305,14 +330,18 @@ def _mesh_unit_um(nodes: np.ndarray, summary: dict, xdmf: Path) -> float:
         rp_um = float(summary["scales"]["Rp_um"])
         cell_um = 0.5 * float(summary["inputs"]["cell"]["diameter_um"])
     except (KeyError, TypeError, ValueError):
-        raise ResultsError(f"{xdmf.parent}: summary.json lacks scales.Rp_um or the cell diameter "
-                           "(needed to put the mesh in um)") from None
+        raise ResultsError(
+            f"{xdmf.parent}: summary.json lacks scales.Rp_um or the cell diameter (needed to put the mesh in um)"
+        ) from None
     r_max = float(nodes[:, 0].max())
     in_rp, in_um = abs(r_max * rp_um / cell_um - 1), abs(r_max / cell_um - 1)
     unit = rp_um if in_rp <= in_um else 1.0
     if min(in_rp, in_um) > 0.05:
-        log.warning("fields.xdmf: mesh radius %.4g matches the cell radius neither in Rp nor in um; assuming %s",
-                    r_max, "Rp" if unit != 1.0 else "um")
+        log.warning(
+            "fields.xdmf: mesh radius %.4g matches the cell radius neither in Rp nor in um; assuming %s",
+            r_max,
+            "Rp" if unit != 1.0 else "um",
+        )
     log.debug("fields.xdmf: mesh coordinates in %s", "units of Rp" if unit != 1.0 else "um")
     return unit
 
@@ -394,7 +423,7 @@ def choose_field(fields: FieldsFile, spec: str | None) -> FieldChoice:
     if spec not in sizes and "." in spec:
         name, component = spec.rsplit(".", 1)
     size = sizes.get(name)
-    allowed = (TENSOR_COMPONENTS if size == 9 else VECTOR_COMPONENTS if size in (2, 3) else {})
+    allowed = TENSOR_COMPONENTS if size == 9 else VECTOR_COMPONENTS if size in (2, 3) else {}
     if size is None or (component is not None and component not in allowed):
         raise ResultsError(f"--field {spec}: fields.xdmf has no such field; choose one of {_choices(sizes)}")
     return FieldChoice(name, component, size)
@@ -468,8 +497,9 @@ class _Panel:
     title: str
 
 
-def plot_shapes(directory: Path, field: str | None = None, times: list[float] | None = None,
-                out: Path | None = None) -> Path:
+def plot_shapes(
+    directory: Path, field: str | None = None, times: list[float] | None = None, out: Path | None = None
+) -> Path:
     """shapes.png: the deformed cell and the pipette wall in the r-z plane (mirrored about the
     axis) at a few states, side by side on the same axes, coloured by one field."""
     return draw_shapes(plan_shapes(directory, field, times), out or directory / "shapes.png")
@@ -487,8 +517,13 @@ class ShapesPlan:
     clip: bool = False  # the colour scale stops below a few peaks (see _colour_scale)
 
 
-def plan_shapes(directory: Path, field: str | None = None, times: list[float] | None = None,
-                results: tuple[dict, dict] | None = None, clip: bool = False) -> ShapesPlan:
+def plan_shapes(
+    directory: Path,
+    field: str | None = None,
+    times: list[float] | None = None,
+    results: tuple[dict, dict] | None = None,
+    clip: bool = False,
+) -> ShapesPlan:
     """The field and the snapshots of shapes.png: ResultsError (NoFields without fields.xdmf)
     for a field or a time the results do not have. `results`: read_results(directory) if
     the caller has it already."""
@@ -502,8 +537,9 @@ def plan_shapes(directory: Path, field: str | None = None, times: list[float] | 
         chosen = []
         for t in times:
             if (m := _matching_time(t, available)) is None:
-                raise ResultsError(f"--times {t:g}: fields.xdmf has no snapshot then "
-                                   f"(it has {', '.join(f'{a:g}' for a in available)})")
+                raise ResultsError(
+                    f"--times {t:g}: fields.xdmf has no snapshot then (it has {', '.join(f'{a:g}' for a in available)})"
+                )
             chosen.append(m)
     else:
         chosen = default_times(available, summary.get("inputs", {}))
@@ -530,8 +566,14 @@ def shape_panels(plan: ShapesPlan) -> list[_Panel]:
     for t in plan.times:
         x = fields.nodes_um + fields.values("displacement_um", t)[:, :2]
         v = _fill_axis_nans(choice.values(fields.values(choice.name, t) - tare), fields.cells)
-        panels.append(_Panel(np.vstack([x, x * (-1.0, 1.0)]), np.vstack([fields.cells, fields.cells + n]),
-                             np.concatenate([v, choice.mirrored(v)]), _state_title(t, columns, summary)))
+        panels.append(
+            _Panel(
+                np.vstack([x, x * (-1.0, 1.0)]),
+                np.vstack([fields.cells, fields.cells + n]),
+                np.concatenate([v, choice.mirrored(v)]),
+                _state_title(t, columns, summary),
+            )
+        )
     return panels
 
 
@@ -585,8 +627,9 @@ class ColourScale:
     @property
     def label(self) -> str:
         text = f"range {self.data_low:.4g} to {self.data_high:.4g}"
-        return text + (f"; colours clipped to {self.low:.4g} to {self.high:.4g} (--clip)"
-                       if self.extend != "neither" else "")
+        return text + (
+            f"; colours clipped to {self.low:.4g} to {self.high:.4g} (--clip)" if self.extend != "neither" else ""
+        )
 
 
 def _colour_scale(panels: list[_Panel], topology: str, choice: FieldChoice, clip: bool = False) -> ColourScale:
@@ -617,7 +660,8 @@ def _colour_scale(panels: list[_Panel], topology: str, choice: FieldChoice, clip
         if cap < 0.67 * max(-lo, hi):
             lo, hi = max(lo, -cap), min(hi, cap)
     extend = {(True, True): "both", (True, False): "min", (False, True): "max"}.get(
-        (lo > values.min(), hi < values.max()), "neither")
+        (lo > values.min(), hi < values.max()), "neither"
+    )
     if lo < 0 < hi and min(-lo, hi) > 0.05 * max(-lo, hi):
         bound = max(-lo, hi)
         return ColourScale(-bound, bound, extend, "coolwarm", data_lo, data_hi)
@@ -626,8 +670,16 @@ def _colour_scale(panels: list[_Panel], topology: str, choice: FieldChoice, clip
     return ColourScale(lo, hi if hi > lo else lo + max(abs(lo), 1.0) * 1e-3, extend, "viridis", data_lo, data_hi)
 
 
-def _draw(panels: list[_Panel], topology: str, wall: np.ndarray, limits, scale: ColourScale, choice: FieldChoice,
-          title: str, path: Path) -> None:
+def _draw(
+    panels: list[_Panel],
+    topology: str,
+    wall: np.ndarray,
+    limits,
+    scale: ColourScale,
+    choice: FieldChoice,
+    title: str,
+    path: Path,
+) -> None:
     """The cells are pictures rendered offscreen by pyvista from the quadratic cells themselves
     (VTK subdivides them, so the curved boundary and the P2 field show as they are); where VTK
     cannot render (no EGL or OSMesa library), matplotlib draws the cells' straight sub-triangles
@@ -642,14 +694,17 @@ def _draw(panels: list[_Panel], topology: str, wall: np.ndarray, limits, scale: 
     clim, cmap = (scale.low, scale.high), scale.cmap
     panel_in = 3.4
     size = (panel_in * len(panels) + 1.2, panel_in * (z1 - z0) / (r1 - r0) + 1.0)
-    fig, axes = plt.subplots(1, len(panels), figsize=size, sharex=True, sharey=True, constrained_layout=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=size, sharex=True, sharey=True, constrained_layout=True, squeeze=False
+    )
     try:
-        images = _pyvista_images(panels, topology, limits, clim, None if choice.on_surface else cmap,
-                                 width_px=int(2 * 150 * panel_in))
-    except Exception as exc:  # noqa: BLE001 - whatever stops VTK here, the picture can still be drawn
-        log.warning("shapes.png: pyvista could not render offscreen (%s: %s); drawing with matplotlib",
-                    type(exc).__name__, exc)
+        images = _pyvista_images(
+            panels, topology, limits, clim, None if choice.on_surface else cmap, width_px=int(2 * 150 * panel_in)
+        )
+    except Exception as exc:
+        log.warning(
+            "shapes.png: pyvista could not render offscreen (%s: %s); drawing with matplotlib", type(exc).__name__, exc
+        )
         images = None
     for i, (ax, panel) in enumerate(zip(axes[0], panels)):
         if images is not None:
@@ -662,23 +717,47 @@ def _draw(panels: list[_Panel], topology: str, wall: np.ndarray, limits, scale: 
             if choice.on_surface:
                 ax.tripcolor(mesh, facecolors=np.zeros(len(sub)), cmap=ListedColormap([CELL_GREY]), zorder=1)
             else:
-                ax.tripcolor(mesh, np.nan_to_num(panel.values, nan=clim[0]), shading="gouraud", cmap=cmap,
-                             vmin=clim[0], vmax=clim[1], rasterized=True, zorder=1)
+                ax.tripcolor(
+                    mesh,
+                    np.nan_to_num(panel.values, nan=clim[0]),
+                    shading="gouraud",
+                    cmap=cmap,
+                    vmin=clim[0],
+                    vmax=clim[1],
+                    rasterized=True,
+                    zorder=1,
+                )
         segments, values = _outline(panel, topology)
         if choice.on_surface:  # above the wall: that is where the contact is
-            ax.add_collection(LineCollection(segments, array=values, cmap=cmap, norm=Normalize(*clim), lw=3.5,
-                                             capstyle="round", zorder=4))
+            ax.add_collection(
+                LineCollection(
+                    segments, array=values, cmap=cmap, norm=Normalize(*clim), lw=3.5, capstyle="round", zorder=4
+                )
+            )
         else:
             ax.add_collection(LineCollection(segments, colors="black", lw=0.8, zorder=2))
         for side in (1.0, -1.0):
-            ax.add_patch(Polygon(np.column_stack([side * wall[:, 0], wall[:, 1]]), closed=True, zorder=3,
-                                 facecolor="#b4b4b4", edgecolor="black", lw=1.0))
+            ax.add_patch(
+                Polygon(
+                    np.column_stack([side * wall[:, 0], wall[:, 1]]),
+                    closed=True,
+                    zorder=3,
+                    facecolor="#b4b4b4",
+                    edgecolor="black",
+                    lw=1.0,
+                )
+            )
         ax.axvline(0.0, color="0.35", lw=0.6, ls=(0, (6, 4)), zorder=2)
         ax.set(xlim=(r0, r1), ylim=(z0, z1), aspect="equal", xlabel="r (µm)")
         ax.set_title(panel.title, fontsize=9)
     axes[0, 0].set_ylabel("z (µm)")
-    fig.colorbar(ScalarMappable(Normalize(*clim), cmap), ax=axes[0].tolist(), label=f"{choice.label}\n{scale.label}",
-                 shrink=0.85, extend=scale.extend)
+    fig.colorbar(
+        ScalarMappable(Normalize(*clim), cmap),
+        ax=axes[0].tolist(),
+        label=f"{choice.label}\n{scale.label}",
+        shrink=0.85,
+        extend=scale.extend,
+    )
     if title:
         fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=150)
@@ -711,8 +790,9 @@ CELL_GREY = "#e4e4e4"
 VTK_CELL_TYPES = {"Triangle_6": 22, "Quadrilateral_9": 28}  # VTK_QUADRATIC_TRIANGLE, VTK_BIQUADRATIC_QUAD
 
 
-def _pyvista_images(panels: list[_Panel], topology: str, limits, clim, cmap: str | None,
-                    width_px: int) -> list[np.ndarray]:
+def _pyvista_images(
+    panels: list[_Panel], topology: str, limits, clim, cmap: str | None, width_px: int
+) -> list[np.ndarray]:
     """One RGBA picture per panel of exactly the window `limits` (transparent around the cell);
     cmap None: the cell in plain grey."""
     from vtkmodules.vtkCommonCore import vtkLogger
@@ -729,15 +809,26 @@ def _pyvista_images(panels: list[_Panel], topology: str, limits, clim, cmap: str
         for panel in panels:
             plotter.clear_actors()
             cells = np.column_stack([np.full(len(panel.cells), panel.cells.shape[1]), panel.cells]).ravel()
-            grid = pv.UnstructuredGrid(cells, np.full(len(panel.cells), VTK_CELL_TYPES[topology], np.uint8),
-                                       np.column_stack([panel.points, np.zeros(len(panel.points))]))
+            grid = pv.UnstructuredGrid(
+                cells,
+                np.full(len(panel.cells), VTK_CELL_TYPES[topology], np.uint8),
+                np.column_stack([panel.points, np.zeros(len(panel.points))]),
+            )
             grid.point_data["value"] = panel.values
             surface = grid.extract_surface(nonlinear_subdivision=3, algorithm="dataset_surface")
             if cmap is None:
                 plotter.add_mesh(surface, color=CELL_GREY, lighting=False)
             else:
-                plotter.add_mesh(surface, scalars="value", cmap=cmap, clim=clim, show_scalar_bar=False,
-                                 interpolate_before_map=True, lighting=False, nan_color="lightgrey")
+                plotter.add_mesh(
+                    surface,
+                    scalars="value",
+                    cmap=cmap,
+                    clim=clim,
+                    show_scalar_bar=False,
+                    interpolate_before_map=True,
+                    lighting=False,
+                    nan_color="lightgrey",
+                )
             camera = plotter.camera
             camera.parallel_projection = True
             centre = (0.5 * (r0 + r1), 0.5 * (z0 + z1))
@@ -751,6 +842,7 @@ def _pyvista_images(panels: list[_Panel], topology: str, limits, clim, cmap: str
 
 
 # --- a sweep's curves (sweep.png) -----------------------------------------------------------
+
 
 def plot_sweep(scenes: list[tuple[str, Path]], path: Path) -> Path:
     """sweep.png: L/Rp of every scene (label, results directory) on one set of axes, against
@@ -772,13 +864,21 @@ def plot_sweep(scenes: list[tuple[str, Path]], path: Path) -> Path:
         status = summary.get("status", "completed")
         colour = f"C{n % 10}"
         ax.plot(x, L, "-", lw=0.8, color=colour)
-        ax.plot(x[requested], L[requested], "o", ms=4, color=colour,
-                label=label + ("" if status == "completed" else f" ({status})"))
-    ax.set_xlabel({True: "time (s)", False: "suction Δp / E"}.get(next(iter(kinds)), "") if len(kinds) == 1
-                  else "time (s) or suction Δp / E")
+        ax.plot(
+            x[requested],
+            L[requested],
+            "o",
+            ms=4,
+            color=colour,
+            label=label + ("" if status == "completed" else f" ({status})"),
+        )
+    ax.set_xlabel(
+        {True: "time (s)", False: "suction Δp / E"}.get(next(iter(kinds)), "")
+        if len(kinds) == 1
+        else "time (s) or suction Δp / E"
+    )
     ax.set_ylabel("L / Rp")
-    ax.set_title(f"{len(scenes)} scenes: L/Rp {'against time' if kinds == {True} else 'against Δp/E'}",
-                 fontsize=9)
+    ax.set_title(f"{len(scenes)} scenes: L/Rp {'against time' if kinds == {True} else 'against Δp/E'}", fontsize=9)
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, ncols=2 if len(scenes) > 8 else 1)

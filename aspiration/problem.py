@@ -12,27 +12,29 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import dolfinx_solver  # noqa: F401
+
 import basix.ufl
+import dolfinx
 import numpy as np
 import ufl
-
-import dolfinx_solver  # noqa: F401
-import dolfinx
 from dolfinx import fem
 from petsc4py import PETSc
 
 from aspiration.config import TIME_DEPENDENT_MODELS, Scene
 from aspiration.free_sphere import free_sphere_stretch_of
-from aspiration.history import History, MaxwellHistory, RateMonitor
 from aspiration.geometry import Geometry
+from aspiration.history import History, MaxwellHistory, RateMonitor
 from aspiration.scales import Scales
+from forms.biphasic import Darcy, cell_size, total_first_piola
 from forms.contact import PenaltyContact, PipetteProfile, RoundedEdgeGap, free_surface_weight
 from forms.equilibrium import mixed_solid_work, stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
 from forms.maxwell import MaxwellMode
-from forms.biphasic import Darcy, cell_size, total_first_piola
+from forms.mooney_rivlin import MooneyRivlin
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import Seal, angle_of_point, suction_work
+from forms.solid import MixedSolid
 from forms.spring import axial_spring_energy
 from forms.surface_tension import surface_energy
 from meshes import PipetteWall, RoundedEdge, Tags, place_cell
@@ -54,7 +56,7 @@ class AspirationProblem:
     W: fem.FunctionSpace
     w: fem.Function  # the mixed (u, p) unknown
     knobs: Knobs
-    material: NeoHookean
+    material: MixedSolid
     contact: PenaltyContact
     seal: Seal
     residual: ufl.Form
@@ -126,8 +128,7 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     x = current_position(u, X)
     N = ufl.FacetNormal(mesh)
 
-    inverse_bulk = scene.material.inverse_bulk_over_shear
-    material = NeoHookean(constant(1.0), constant(inverse_bulk), scene.material.volumetric)
+    material = solid_of(scene.material, constant)
     contact_cfg = scene.solver.contact
     knobs = Knobs(
         suction=constant(0.0),
@@ -176,28 +177,47 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     anchor = None
     if tension > 0:  # off (the spec's model): nothing reaches the forms
         # on the whole cell surface, touching the glass or not; a total traction for the biphasic cell
-        residual += ufl.derivative(surface_energy(constant(tension), u, X, N) * geometry.ds_outer, w,
-                                   ufl.TestFunction(W))
+        residual += ufl.derivative(
+            surface_energy(constant(tension), u, X, N) * geometry.ds_outer, w, ufl.TestFunction(W)
+        )
         start = shrunk_start(w, geometry, free_sphere_stretch_of(scene), tension, fluid=darcy is not None)
         knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, start.touch_point)
         anchor = (constant(start.stretch) - 1) * X[1] + constant(start.shift)  # the spring holds the start
-    spring = ufl.derivative(axial_spring_energy(knobs.spring, u, anchor) * R * geometry.ds_outer, w,
-                            ufl.TestFunction(W))
+    spring = ufl.derivative(
+        axial_spring_energy(knobs.spring, u, anchor) * R * geometry.ds_outer, w, ufl.TestFunction(W)
+    )
 
     axis = geometry.facet_tags.find(int(Tags.AXIS))
     radial = W.sub(0).sub(0)
     axis_dofs = fem.locate_dofs_topological(radial, mesh.topology.dim - 1, axis)
     bcs = [fem.dirichletbc(PETSc.ScalarType(0.0), axis_dofs, radial)]
-    return AspirationProblem(geometry, W, w, knobs, material, contact, seal, residual, residual + spring,
-                             bcs, history, darcy, outflow)
+    return AspirationProblem(
+        geometry, W, w, knobs, material, contact, seal, residual, residual + spring, bcs, history, darcy, outflow
+    )
+
+
+# each solid model with G = 1 (stresses in units of G); the viscoelastic and biphasic models'
+# solid is the neo-Hookean one, which is also the fallback
+SOLIDS = {
+    "neo-hookean": lambda mat, constant, b: NeoHookean(constant(1.0), b, mat.volumetric),
+    "mooney-rivlin": lambda mat, constant, b: MooneyRivlin(
+        constant(1.0), constant(mat.second_invariant_share), b, mat.volumetric
+    ),
+}
+
+
+def solid_of(material, constant) -> MixedSolid:
+    build = SOLIDS.get(material.model, SOLIDS["neo-hookean"])
+    return build(material, constant, constant(material.inverse_bulk_over_shear))
 
 
 def pipette_profile(wall: PipetteWall, constant) -> PipetteProfile:
     """forms.contact's gap for the wall, its lengths as Constants."""
 
     def edge(e: RoundedEdge) -> RoundedEdgeGap:
-        return RoundedEdgeGap((constant(e.centre[0]), constant(e.centre[1])), constant(e.size), e.toward_r,
-                              constant(e.exponent))
+        return RoundedEdgeGap(
+            (constant(e.centre[0]), constant(e.centre[1])), constant(e.size), e.toward_r, constant(e.exponent)
+        )
 
     return PipetteProfile(constant(wall.outer_radius), edge(wall.mouth), edge(wall.outer))
 
@@ -285,16 +305,28 @@ def build_history(scene: Scene, geometry: Geometry, F, constant) -> History | No
         history.maxwell.updated = fem.Expression(S_new, points)
         history.maxwell.stress = mode.cauchy_stress(S_new, F)
         # exponential midpoint: local error dt^3 |df/dt| / (12 lambda)   (forms.maxwell)
-        history.monitors.append(RateMonitor(
-            fem.Expression(mode.forcing_rate(F_old, F, history.dt), points), pullback.function_space,
-            order=3, coefficient=1 / (12 * mat.relaxation_time_s), tolerance=tolerances.stress_tolerance_over_G))
+        history.monitors.append(
+            RateMonitor(
+                fem.Expression(mode.forcing_rate(F_old, F, history.dt), points),
+                pullback.function_space,
+                order=3,
+                coefficient=1 / (12 * mat.relaxation_time_s),
+                tolerance=tolerances.stress_tolerance_over_G,
+            )
+        )
     if mat.model == "biphasic":
         scalar = basix.ufl.quadrature_element(mesh.basix_cell(), value_shape=(), degree=geometry.quadrature_degree)
         space = fem.functionspace(mesh, scalar)
         # backward Euler on J: local error dt^2 |J''| / 2
-        history.monitors.append(RateMonitor(
-            fem.Expression((ufl.det(F) - ufl.det(F_old)) / history.dt, space.element.interpolation_points), space,
-            order=2, coefficient=0.5, tolerance=tolerances.volume_tolerance))
+        history.monitors.append(
+            RateMonitor(
+                fem.Expression((ufl.det(F) - ufl.det(F_old)) / history.dt, space.element.interpolation_points),
+                space,
+                order=2,
+                coefficient=0.5,
+                tolerance=tolerances.volume_tolerance,
+            )
+        )
     return history
 
 
@@ -312,6 +344,8 @@ def fluid_work(scene, geometry, darcy, history, contact, seal, knobs, F, p, q, x
     # read J - J_n + dt k div grad p) to drained (dt k >> 1: div grad p + ...); it does not
     # change the solution, only the conditioning and what Newton's tolerance measures.
     scale = history.dt / (1 + history.dt * darcy.permeability)
-    residual = scale * (darcy.mass_balance(F, F_old, p, q, X) * geometry.dx
-                        + darcy.nitsche_pressure(F, p, q, target, weight, penalty, N, X) * geometry.ds_outer)
+    residual = scale * (
+        darcy.mass_balance(F, F_old, p, q, X) * geometry.dx
+        + darcy.nitsche_pressure(F, p, q, target, weight, penalty, N, X) * geometry.ds_outer
+    )
     return residual, darcy.nitsche_pressure(F, p, 1.0, target, weight, penalty, N, X)

@@ -1,20 +1,33 @@
 """Time protocols: ramps and holds of the suction, marched in time by `TimeController`.
 
 A segment's ramp_to_Pa is the total suction, like every pressure a user writes (the tare
-included); time 0 is the end of the tare. A ramp of zero duration is a pressure step: the instantaneous response (dt -> 0) is continued in
-pressure like an equilibrium, then the hold marches from it. The step follows the Newton effort
-and the history's error monitors, never passes a segment end or a requested output time, and
-bounds the load increment per step within a ramp as the equilibrium stepping does.
+included); time 0 is the end of the tare. A ramp of zero duration is a pressure step: the
+instantaneous response (dt -> 0) is continued in pressure like an equilibrium, then the hold
+marches from it. The step follows the Newton effort and the history's error monitors, never
+passes a segment end or a requested output time, and bounds the load increment per step within
+a ramp as the equilibrium stepping does.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from aspiration.config import Ramp
-from aspiration.continuation import continue_to
-from aspiration.driver import AspirationRun, newton_effort
+from aspiration.continuation import continue_through, continue_to
+from aspiration.newton import newton_effort
 from aspiration.stepping import StepController, TimeController
+
+if TYPE_CHECKING:
+    from aspiration.driver import AspirationRun
+
+
+def follow_loading(run: AspirationRun) -> None:
+    """After seating: continue the equilibria in pressure, or follow the time protocol."""
+    if run.scene.loading.protocol is None:
+        continue_through(run, run.scene.loading.pressures_Pa)
+    else:
+        follow_protocol(run)
 
 
 def follow_protocol(run: AspirationRun) -> None:
@@ -36,10 +49,11 @@ def follow_protocol(run: AspirationRun) -> None:
             rate = (end_extra - extra) / duration
             cap = math.inf
             if rate != 0:
-                cap = min(duration / settings.ramp_steps,
-                          sc.from_E(run.scene.solver.stepping.initial_increment) / abs(rate))
+                cap = min(
+                    duration / settings.ramp_steps, sc.from_E(run.scene.solver.stepping.initial_increment) / abs(rate)
+                )
             clock.restart(cap)
-            suction_at = lambda t, s0=extra, t0=start: tare + s0 + rate * (t - t0)  # noqa: E731
+            suction_at = lambda t, s0=extra, t0=start, r=rate: tare + s0 + r * (t - t0)  # noqa: E731
             _march(run, start + duration, suction_at, clock, outputs)
             extra = end_extra
         run.markers.append((f"segment {index} end", run.states[-1]))

@@ -11,13 +11,13 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
+import dolfinx_solver  # noqa: F401
+
 import basix
 import numpy as np
 import ufl
-from mpi4py import MPI
-
-import dolfinx_solver  # noqa: F401
 from dolfinx import fem
+from mpi4py import MPI
 
 from aspiration.geometry import SURFACE_QUADRATURE_DEGREE
 from aspiration.problem import AspirationProblem
@@ -146,8 +146,11 @@ class SurfaceFolds:
         self._mesh = mesh
 
     def __call__(self) -> bool:
-        local = self._expression.eval(self._mesh, self._entities).reshape(-1, 3) if self._entities.size else \
-            np.zeros((0, 3))
+        local = (
+            self._expression.eval(self._mesh, self._entities).reshape(-1, 3)
+            if self._entities.size
+            else np.zeros((0, 3))
+        )
         gathered = np.vstack(self._mesh.comm.allgather(local))
         _, first = np.unique(np.round(gathered[:, 0], 12), return_index=True)  # shared ends once
         points = gathered[first][np.argsort(gathered[first, 0]), 1:]

@@ -7,7 +7,9 @@ markers below. A test checks that the README is up to date, so the schema is the
 from __future__ import annotations
 
 import argparse
+import functools
 import inspect
+import operator
 import re
 import sys
 import types
@@ -73,7 +75,7 @@ def _list_items(annotation) -> list[type[BaseModel]]:
     """The models that entries of a list-valued field can be (protocol segments)."""
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
     if origin is list:
-        return _models(args[0]) or _models(typing.Union[args])
+        return _models(args[0]) or _models(functools.reduce(operator.or_, args))
     if origin in (typing.Union, types.UnionType, typing.Annotated):
         return [m for a in args for m in _list_items(a)]
     return []

@@ -8,19 +8,19 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import dolfinx_solver  # noqa: F401
+
 import ufl
+from dolfinx import fem
 from mpi4py import MPI
 
-import dolfinx_solver  # noqa: F401
-from dolfinx import fem
-
+from aspiration.api import Simulation
 from aspiration.config import Hold, Ramp, Scene
-from aspiration.driver import AspirationRun, Equilibrium, RunFailed, State, StopRequested
-from aspiration.geometry import build_geometry
+from aspiration.driver import Equilibrium, State
 from aspiration.logs import WarningTally
 from aspiration.outline import write_pipette_outline
 from aspiration.outputs import CsvLog, FieldLog, OutputField, make_directory, versions, write_json
-from aspiration.problem import AspirationProblem, build_problem
+from aspiration.problem import AspirationProblem
 from aspiration.scales import Scales
 
 log = logging.getLogger("aspiration")
@@ -57,29 +57,36 @@ def output_fields(problem: AspirationProblem, eq: Equilibrium, scales: Scales) -
     stress_space = space((3, 3))
 
     def tensor(expr, name):
-        return OutputField(named(stress_space, name), fem.Expression(expr, stress_space.element.interpolation_points),
-                           scales.stress_Pa)
+        return OutputField(
+            named(stress_space, name), fem.Expression(expr, stress_space.element.interpolation_points), scales.stress_Pa
+        )
 
     biphasic = problem.darcy is not None
     fields = [
         OutputField(named(space((2,)), "displacement_um"), problem.w.sub(0), scales.length_um),
-        OutputField(named(space(), "fluid_pressure_Pa" if biphasic else "pressure_Pa"), problem.w.sub(1),
-                    scales.stress_Pa),
+        OutputField(
+            named(space(), "fluid_pressure_Pa" if biphasic else "pressure_Pa"), problem.w.sub(1), scales.stress_Pa
+        ),
         OutputField(named(space(), "contact_pressure_Pa"), eq.contact.pressure_expression, scales.stress_Pa),
         tensor(problem.cauchy_stress(), "cauchy_stress_Pa"),
     ]
     if problem.maxwell is not None:  # (S6): the total is the sum of these two
-        fields += [tensor(problem.elastic_stress(), "elastic_stress_Pa"),
-                   tensor(problem.maxwell.stress, "maxwell_stress_Pa")]
+        fields += [
+            tensor(problem.elastic_stress(), "elastic_stress_Pa"),
+            tensor(problem.maxwell.stress, "maxwell_stress_Pa"),
+        ]
     if biphasic:  # (S10) flux in the current configuration, and the volume ratio J
         F = problem.deformation_gradient
         vector, scalar = space((2,)), space()
         fields += [
-            OutputField(named(vector, "darcy_flux_um_per_s"),
-                        fem.Expression(problem.darcy.current_flux(F, problem.pressure),
-                                       vector.element.interpolation_points), scales.length_um),
-            OutputField(named(scalar, "volume_ratio"),
-                        fem.Expression(ufl.det(F), scalar.element.interpolation_points), 1.0),
+            OutputField(
+                named(vector, "darcy_flux_um_per_s"),
+                fem.Expression(problem.darcy.current_flux(F, problem.pressure), vector.element.interpolation_points),
+                scales.length_um,
+            ),
+            OutputField(
+                named(scalar, "volume_ratio"), fem.Expression(ufl.det(F), scalar.element.interpolation_points), 1.0
+            ),
         ]
     return fields
 
@@ -111,16 +118,23 @@ class OutputExists(FileExistsError):
 RESULT_FILES = ("aspiration.csv", "summary.json", "fields.xdmf", "fields.pvd")
 
 
-def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
-              jit_options: dict | None = None, force: bool = False) -> RunResult:
+def run_scene(
+    scene: Scene,
+    out_dir: str | Path,
+    comm: MPI.Comm = MPI.COMM_WORLD,
+    jit_options: dict | None = None,
+    force: bool = False,
+) -> RunResult:
     """Run the scene, writing as it goes. Refuses to overwrite earlier results unless force
     (OutputExists), and an output directory it cannot create (outputs.OutputError).
     An interruption (KeyboardInterrupt, or SIGTERM turned into one by the CLI) still writes
     summary.json with status "interrupted" and propagates."""
     out = Path(out_dir)
     if not force and any((out / name).exists() for name in RESULT_FILES):
-        raise OutputExists(f"{out} already holds results: choose another --out (or output.directory), "
-                           "or pass --force to overwrite them")
+        raise OutputExists(
+            f"{out} already holds results: choose another --out (or output.directory), "
+            "or pass --force to overwrite them"
+        )
     make_directory(out, comm)
     tally = WarningTally()
     try:
@@ -130,72 +144,75 @@ def run_scene(scene: Scene, out_dir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD
         tally.repeat("the run")
 
 
-def _solve_and_write(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | None,
-                     tally: WarningTally) -> RunResult:
+def _solve_and_write(
+    scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | None, tally: WarningTally
+) -> RunResult:
     write_pipette_outline(out, scene, comm)
     scales = Scales.of(scene)
-    timings: dict[str, float] = {}
-
+    simulation = Simulation(scene, comm, jit_options=jit_options)
+    problem, eq, timings = simulation.problem, simulation.equilibrium, simulation.timings
     t0 = time.perf_counter()
-    geometry = build_geometry(scene, comm)
-    timings["mesh_s"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    problem = build_problem(scene, geometry)
-    eq = Equilibrium(problem, scene, jit_options)
     fields = output_fields(problem, eq, scales) if scene.output.fields else []
-    timings["jit_s"] = time.perf_counter() - t0
-    counts = {"cells": geometry.num_cells, "dofs": problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs}
-    log.info("mesh %d cells (%s), %d dofs; mesh %.2f s, forms %.2f s", counts["cells"], scene.mesh.element,
-             counts["dofs"], timings["mesh_s"], timings["jit_s"])
+    timings["jit_s"] += time.perf_counter() - t0
+    counts = {
+        "cells": simulation.geometry.num_cells,
+        "dofs": problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs,
+    }
+    log.info(
+        "mesh %d cells (%s), %d dofs; mesh %.2f s, forms %.2f s",
+        counts["cells"],
+        scene.mesh.element,
+        counts["dofs"],
+        timings["mesh_s"],
+        timings["jit_s"],
+    )
 
     csv_log = CsvLog(out / "aspiration.csv", comm)
-    field_log = FieldLog(out / "fields.xdmf", geometry.mesh, fields, scales.length_um) if fields else None
+    field_log = FieldLog(out / "fields.xdmf", simulation.geometry.mesh, fields, scales.length_um) if fields else None
+    states: list[State] = []
+    written_steps: set[int] = set()
     io_seconds = 0.0
 
     def write_fields(state: State) -> None:
         """XDMF time: protocol time, or for equilibria k for the k-th requested state (0 the tare)
         and k + 0.5 for a continuation state after it (the last one of a run cut short)."""
-        requested = sum(s.requested for s in run.states if s.step <= state.step) - 1
+        requested = sum(s.requested for s in states if s.step <= state.step) - 1
         field_log.write(state.time if state.time is not None else requested + (0.0 if state.requested else 0.5))
         written_steps.add(state.step)
-
-    written_steps: set[int] = set()
 
     def on_state(state: State) -> None:
         nonlocal io_seconds
         t = time.perf_counter()
+        states.append(state)
         csv_log.write(state_row(state, scales))
         if field_log is not None and state.requested:
             write_fields(state)
         io_seconds += time.perf_counter() - t
         when = f"t = {state.time:8.3f} s  " if state.time is not None else ""
-        log.info("%sdp = %7.2f Pa  L/Rp = %.5f  Newton %2d  %s%s", when, scales.to_Pa(state.suction), state.length,
-                 state.iterations, progress.line(state), "  *" if state.requested else "")
+        log.info(
+            "%sdp = %7.2f Pa  L/Rp = %.5f  Newton %2d  %s%s",
+            when,
+            scales.to_Pa(state.suction),
+            state.length,
+            state.iterations,
+            progress.line(state),
+            "  *" if state.requested else "",
+        )
 
     progress = Progress(scene, scales)
-    run = AspirationRun(scene, problem, eq, on_state)
-    result = RunResult(scene, run.states, timings, counts=counts, markers=run.markers)
-    t0 = time.perf_counter()
-    stopped_cleanly = False  # failed or asked to stop between states: the fields are those of the last state
+    result = RunResult(scene, states, timings, counts=counts)
     try:
-        run.seat()
-        run.load()
-    except RunFailed as exc:
-        result.status, result.message = "failed", str(exc)
-        stopped_cleanly = True
-    except KeyboardInterrupt as exc:
-        result.status, result.message = "interrupted", f"interrupted after {len(run.states)} converged states"
-        # asked between two states; a second Ctrl-C may land inside a solve, with the solution half-way
-        stopped_cleanly = isinstance(exc, StopRequested)
-        raise
+        solution = simulation.solve(on_state)
     except Exception as exc:  # a bug or a library error: say so in the summary, then propagate
         result.status, result.message = "error", f"{type(exc).__name__}: {exc}"
         raise
+    else:
+        result.status, result.message, result.markers = solution.status, solution.message, solution.markers
+        # failed or stopped between states: the fields are those of the last state
+        if field_log is not None and solution.fields_are_last_state and states and states[-1].step not in written_steps:
+            write_fields(states[-1])  # what the run reached, for ParaView and the plots
     finally:
-        if field_log is not None and stopped_cleanly and run.states and run.states[-1].step not in written_steps:
-            write_fields(run.states[-1])  # what the run reached, for ParaView and the plots
-        timings["solve_s"] = time.perf_counter() - t0 - io_seconds
+        timings["solve_s"] = timings.get("solve_s", 0.0) - io_seconds
         timings["io_s"] = io_seconds
         csv_log.close()
         if field_log is not None:
@@ -203,6 +220,8 @@ def _solve_and_write(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict 
         result.warnings = tally.as_list()
         result.field_times = field_log.written if field_log is not None else []
         write_json(out / "summary.json", summary(result, scales, eq), comm)
+    if result.status == "interrupted":
+        raise KeyboardInterrupt(result.message)  # the CLI's exit code 130, after the summary is written
     return result
 
 
@@ -234,14 +253,27 @@ class Progress:
 
 def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
     states = result.states
+
     def point(s):
-        out = {"pressure_Pa": scales.to_Pa(s.suction), "length_um": scales.to_um(s.length), "length_over_Rp": s.length,
-               "newton_iterations": s.iterations, "penetration_over_Rp": s.penetration}
+        out = {
+            "pressure_Pa": scales.to_Pa(s.suction),
+            "length_um": scales.to_um(s.length),
+            "length_over_Rp": s.length,
+            "newton_iterations": s.iterations,
+            "penetration_over_Rp": s.penetration,
+        }
         return out if s.time is None else {"time_s": s.time, **out}
 
     requested = [point(s) for s in result.requested[1:]]
-    solvers = {name: {"solves": s.stats.solves, "failures": s.stats.failures, "iterations": s.stats.iterations,
-                      "seconds": s.stats.seconds} for name, s in (("loading", eq.loading), ("seating", eq.seating))}
+    solvers = {
+        name: {
+            "solves": s.stats.solves,
+            "failures": s.stats.failures,
+            "iterations": s.stats.iterations,
+            "seconds": s.stats.seconds,
+        }
+        for name, s in (("loading", eq.loading), ("seating", eq.seating))
+    }
     return {
         "status": result.status,
         "message": result.message,
@@ -254,8 +286,9 @@ def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
         "field_times": result.field_times,
         "max_penetration_over_Rp": max((s.penetration for s in states), default=None),
         # the solver warns once; this counts every state it accepted above the tolerance
-        "states_over_penetration_tolerance": sum(s.penetration > result.scene.solver.contact.max_penetration_over_Rp
-                                                 for s in states),
+        "states_over_penetration_tolerance": sum(
+            s.penetration > result.scene.solver.contact.max_penetration_over_Rp for s in states
+        ),
         "warnings": result.warnings,
         "wall_time_s": result.timings,
         "newton": solvers,
@@ -277,8 +310,9 @@ def creep_summary(result: RunResult, scales: Scales) -> dict:
         if isinstance(segment, Ramp) and "jump_over_Rp" not in out:
             out["jump_over_Rp"], out["jump_um"], jump_index = state.length, scales.to_um(state.length), index
         if isinstance(segment, Hold):
-            out["holds"].append({"end_s": state.time, "length_over_Rp": state.length,
-                                 "length_um": scales.to_um(state.length)})
+            out["holds"].append(
+                {"end_s": state.time, "length_over_Rp": state.length, "length_um": scales.to_um(state.length)}
+            )
     hold_end = ends.get(f"segment {jump_index + 1} end") if "jump_over_Rp" in out else None
     if hold_end is not None and isinstance(protocol[jump_index + 1], Hold):
         start = ends[f"segment {jump_index} end"]

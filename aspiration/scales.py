@@ -6,8 +6,10 @@ Units live only at the edges (config and outputs); everything in between is nond
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from aspiration.config import Scene
+if TYPE_CHECKING:
+    from aspiration.config import Scene
 
 
 @dataclass(frozen=True)

@@ -37,8 +37,10 @@ def seat(equilibrium: Equilibrium, scales: Scales, springs_E_per_Rp: list[float]
     ok, rs = equilibrium.solve(equilibrium.loading)
     reports += rs
     if not ok:
-        raise SeatingFailed(f"seating failed: the tare state did not converge once the spring was removed (from "
-                            f"{held:g} E/Rp; {rs[-1].reason})")
+        raise SeatingFailed(
+            f"seating failed: the tare state did not converge once the spring was removed (from "
+            f"{held:g} E/Rp; {rs[-1].reason})"
+        )
     return reports
 
 

@@ -83,7 +83,9 @@ class TimeController:
         if self.settings.fixed_step_s is not None:
             self.dt = self.settings.fixed_step_s  # back to the fixed step after a cutback
             return
-        factor = 1.5 if iterations <= self.target_iterations else 1.0 if iterations <= self.target_iterations + 2 else 0.7
+        factor = (
+            1.5 if iterations <= self.target_iterations else 1.0 if iterations <= self.target_iterations + 2 else 0.7
+        )
         for f in error_factors:
             factor = min(factor, min(2.0, max(0.25, f)))
         self.dt *= factor

@@ -29,20 +29,27 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal
 
-from mpi4py import MPI
-from pydantic import Field, model_validator
-
 # PETSc initialises on import, collectively over COMM_WORLD: every rank imports the solver here,
 # never only the rank that warms the JIT cache (that hangs the others).
 import dolfinx_solver  # noqa: F401
-from petsc4py import PETSc
 
-from aspiration.config import (ConfigError, Ramp, Scene, Strict, describe_error, format_key, parse_scene, read_yaml,
-                               validate_mapping)
-from aspiration.driver import Equilibrium, StopOnSignals
-from aspiration.geometry import build_geometry
+from mpi4py import MPI
+from pydantic import Field, model_validator
+
+from aspiration.api import Simulation
+from aspiration.config import (
+    ConfigError,
+    Ramp,
+    Scene,
+    Strict,
+    describe_error,
+    format_key,
+    parse_scene,
+    read_yaml,
+    validate_mapping,
+)
+from aspiration.driver import StopOnSignals
 from aspiration.outputs import directory_problem, rounded
-from aspiration.problem import build_problem
 from aspiration.run import creep_summary, output_fields, run_scene, state_row
 from aspiration.scales import Scales
 
@@ -60,8 +67,17 @@ KEPT_STATUSES = ("completed", "failed")  # rows that survive a restart; "error" 
 MAX_ERROR_LINES = 10
 
 # per-state numbers of aspiration.csv that a sweep can report at each requested pressure or time
-Quantity = Literal["length_over_Rp", "length_um", "newton_iterations", "penetration_over_Rp", "seal_radius_um",
-                   "volume_change", "max_stretch", "fluid_outflow_um3_per_s", "fluid_expelled_um3"]
+Quantity = Literal[
+    "length_over_Rp",
+    "length_um",
+    "newton_iterations",
+    "penetration_over_Rp",
+    "seal_radius_um",
+    "volume_change",
+    "max_stretch",
+    "fluid_outflow_um3_per_s",
+    "fluid_expelled_um3",
+]
 
 
 class SweepOutput(Strict):
@@ -81,8 +97,9 @@ class Sweep(Strict):
     @model_validator(mode="after")
     def _one_kind(self) -> Sweep:
         if (self.grid is None) == (self.scenes is None):
-            raise ValueError("give exactly one of grid (a product of dotted keys -> lists) or scenes "
-                             "(a list of override mappings)")
+            raise ValueError(
+                "give exactly one of grid (a product of dotted keys -> lists) or scenes (a list of override mappings)"
+            )
         for key, values in (self.grid or {}).items():
             if not values:
                 raise ValueError(f"grid.{key} is empty: give at least one value")
@@ -139,19 +156,28 @@ def _short(value: Any) -> str:
 
 # -- reading and validating ---------------------------------------------------------------------
 
+
 def parse_sweep(data: Any, source: str = "sweep") -> Sweep:
     if isinstance(data, dict) and "base" not in data and "cell" in data:
-        raise ConfigError(f"{source}: this is a scene file, not a sweep (base plus grid or scenes): "
-                          f"run it with 'aspirate run {source}'")
+        raise ConfigError(
+            f"{source}: this is a scene file, not a sweep (base plus grid or scenes): "
+            f"run it with 'aspirate run {source}'"
+        )
     # distinct lines only: a bad base fails both arms of its union, one line says it
-    return validate_mapping(Sweep, data, f"{source}: the top level must be a mapping (base, grid or scenes, output, ...)",
-                            lambda err: f"{source}: {_describe(err)}")
+    return validate_mapping(
+        Sweep,
+        data,
+        f"{source}: the top level must be a mapping (base, grid or scenes, output, ...)",
+        lambda err: f"{source}: {_describe(err)}",
+    )
 
 
 def _describe(err: dict) -> str:
     """describe_error against the Sweep, with what base, grid and scenes may be."""
     loc = [str(p) for p in err["loc"]]
-    if loc and loc[0] == "base" and err["type"] not in ("missing", "value_error"):  # a union of str | dict: say what base may be
+    if (
+        loc and loc[0] == "base" and err["type"] not in ("missing", "value_error")
+    ):  # a union of str | dict: say what base may be
         return f"base = {err.get('input')!r}: must be a scene file name or a scene mapping"
     why = {"list_type": "must be a list of values", "dict_type": "must be a mapping of dotted keys to values"}
     if err["type"] in why:
@@ -237,6 +263,7 @@ def fingerprint(sweep: Sweep, base: dict) -> str:
 
 # -- the CSV ------------------------------------------------------------------------------------
 
+
 def requested_labels(scene: Scene) -> list[str]:
     """Where each requested state after the tare is reported: '240Pa', or '30s' in protocols."""
     loading = scene.loading
@@ -252,17 +279,33 @@ def requested_labels(scene: Scene) -> list[str]:
 def columns(sweep: Sweep, scenes: list[SweepScene]) -> list[str]:
     labels = list(dict.fromkeys(label for s in scenes for label in requested_labels(s.scene)))
     timed = any(s.scene.loading.protocol is not None for s in scenes)
-    return ["scene_id", *sweep.override_keys(), "status",
-            *[f"{q}_at_{label}" for label in labels for q in sweep.quantities],
-            "final_pressure_Pa", "final_length_over_Rp", "final_length_um",
-            *(["jump_over_Rp", "jump_um", "creep_time_63_s"] if timed else []),
-            "converged_states", "wall_time_s", "forms_s", "group", "directory", "message"]
+    return [
+        "scene_id",
+        *sweep.override_keys(),
+        "status",
+        *[f"{q}_at_{label}" for label in labels for q in sweep.quantities],
+        "final_pressure_Pa",
+        "final_length_over_Rp",
+        "final_length_um",
+        *(["jump_over_Rp", "jump_um", "creep_time_63_s"] if timed else []),
+        "converged_states",
+        "wall_time_s",
+        "forms_s",
+        "group",
+        "directory",
+        "message",
+    ]
 
 
 def result_row(item: SweepScene, quantities: list[str], result, status: str, message: str) -> dict:
     """One CSV row; result is a RunResult, or None when run_scene raised."""
-    row: dict[str, Any] = {"scene_id": item.id, **item.overrides, "status": status, "message": message,
-                           "directory": item.directory}
+    row: dict[str, Any] = {
+        "scene_id": item.id,
+        **item.overrides,
+        "status": status,
+        "message": message,
+        "directory": item.directory,
+    }
     if result is None:
         return row
     scales = Scales.of(item.scene)
@@ -273,8 +316,11 @@ def result_row(item: SweepScene, quantities: list[str], result, status: str, mes
         row.update({f"{q}_at_{label}": values[q] for q in quantities})
     if len(result.states) > 1:
         final = state_row(result.states[-1], scales)
-        row.update(final_pressure_Pa=final["pressure_Pa"], final_length_over_Rp=final["length_over_Rp"],
-                   final_length_um=final["length_um"])
+        row.update(
+            final_pressure_Pa=final["pressure_Pa"],
+            final_length_over_Rp=final["length_over_Rp"],
+            final_length_um=final["length_um"],
+        )
     if item.scene.loading.protocol is not None:
         creep = creep_summary(result, scales)
         row.update({k: creep.get(k) for k in ("jump_over_Rp", "jump_um", "creep_time_63_s")})
@@ -347,12 +393,16 @@ def prepare_output(out: Path, names: list[str], stamp: str, *, force: bool, retr
     if rows or header:
         old = json.loads(manifest.read_text()).get("fingerprint") if manifest.exists() else None
         if old != stamp:
-            raise ConfigError(f"{csv_path} was written by a sweep with another base scene, common overrides or "
-                              "output.fields: choose another --out (or output.directory), or pass --force to "
-                              "start over")
+            raise ConfigError(
+                f"{csv_path} was written by a sweep with another base scene, common overrides or "
+                "output.fields: choose another --out (or output.directory), or pass --force to "
+                "start over"
+            )
         if header != names:
-            raise ConfigError(f"{csv_path} has other columns than this sweep writes (other grid keys or quantities): "
-                              "choose another --out (or output.directory), or pass --force to start over")
+            raise ConfigError(
+                f"{csv_path} has other columns than this sweep writes (other grid keys or quantities): "
+                "choose another --out (or output.directory), or pass --force to start over"
+            )
     kept = _rows_to_keep(rows, retry_failed)
     write_rows(csv_path, names, kept)
     manifest.write_text(json.dumps({"fingerprint": stamp, "columns": names}, indent=2) + "\n")
@@ -373,14 +423,22 @@ def _rows_to_keep(rows: list[dict], retry_failed: bool) -> list[dict]:
 
 # -- the JIT warm-up ----------------------------------------------------------------------------
 
+
 def form_signature(scene: Scene) -> tuple:
     """What changes the compiled forms. Numbers (moduli, sizes, pressures) enter as Constants or
     through the mesh, so scenes that differ only in numbers share every compiled form."""
     material = scene.material
     biphasic = material.model == "biphasic"
-    return (material.model, getattr(material, "solid", None), scene.mesh.element, scene.mesh.quadrature_degree,
-            scene.output.fields, scene.solver.darcy.lumen_pressure if biphasic else None,
-            material.volumetric, material.cortical_tension_N_per_m > 0)
+    return (
+        material.model,
+        getattr(material, "solid", None),
+        scene.mesh.element,
+        scene.mesh.quadrature_degree,
+        scene.output.fields,
+        scene.solver.darcy.lumen_pressure if biphasic else None,
+        material.volumetric,
+        material.cortical_tension_N_per_m > 0,
+    )
 
 
 def warm_jit(scenes: list[Scene]) -> None:
@@ -390,17 +448,21 @@ def warm_jit(scenes: list[Scene]) -> None:
     t0 = time.perf_counter()
     for signature, scene in distinct.items():
         try:
-            problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
-            eq = Equilibrium(problem, scene, JIT_OPTIONS)
+            simulation = Simulation(scene, MPI.COMM_SELF, jit_options=JIT_OPTIONS)
             if scene.output.fields:
-                output_fields(problem, eq, Scales.of(scene))
+                output_fields(simulation.problem, simulation.equilibrium, Scales.of(scene))
         except Exception as exc:  # the scene will meet it again and report it in its row
             log.warning("JIT warm-up of %s failed: %s: %s", signature, type(exc).__name__, exc)
-    log.info("warmed the JIT cache for %d form signature%s in %.1f s", len(distinct), "s"[len(distinct) == 1:],
-             time.perf_counter() - t0)
+    log.info(
+        "warmed the JIT cache for %d form signature%s in %.1f s",
+        len(distinct),
+        "s"[len(distinct) == 1 :],
+        time.perf_counter() - t0,
+    )
 
 
 # -- running ------------------------------------------------------------------------------------
+
 
 @dataclass
 class SweepRun:
@@ -423,15 +485,24 @@ def run_sweep(run: SweepRun, *, force: bool = False, retry_failed: bool = False,
     world = MPI.COMM_WORLD
     size = run.sweep.ranks_per_scene
     if world.size % size:
-        raise ConfigError(f"ranks_per_scene = {size} does not divide the {world.size} MPI ranks: "
-                          f"run on a multiple of {size} ranks")
+        raise ConfigError(
+            f"ranks_per_scene = {size} does not divide the {world.size} MPI ranks: run on a multiple of {size} ranks"
+        )
     done = _setup(run, world, force, retry_failed, stamp)
     if isinstance(done, str):
         raise ConfigError(done)
     pending = [s for s in run.scenes if s.id not in done]
-    log.info("sweep: %d scenes, %d already in %s, %d to run on %d group%s of %d rank%s", len(run.scenes),
-             len(run.scenes) - len(pending), run.out / SWEEP_CSV, len(pending), world.size // size,
-             "s"[world.size // size == 1:], size, "s"[size == 1:])
+    log.info(
+        "sweep: %d scenes, %d already in %s, %d to run on %d group%s of %d rank%s",
+        len(run.scenes),
+        len(run.scenes) - len(pending),
+        run.out / SWEEP_CSV,
+        len(pending),
+        world.size // size,
+        "s"[world.size // size == 1 :],
+        size,
+        "s"[size == 1 :],
+    )
     with StopOnSignals() as stop:
         if world.rank == 0 and pending:
             warm_jit([s.scene for s in pending])
@@ -482,8 +553,16 @@ def _run_group(run: SweepRun, pending: list[SweepScene], group, index: int, grou
         failed |= row["status"] != "completed"
         if group.rank == 0:
             append_row(run.out / SWEEP_CSV, run.names, row)
-            progress_log.info("[group %d, %d/%d] %s: %s in %.1f s%s", index, n, len(mine), item.directory,
-                              row["status"], row["wall_time_s"], _headline(row, item))
+            progress_log.info(
+                "[group %d, %d/%d] %s: %s in %.1f s%s",
+                index,
+                n,
+                len(mine),
+                item.directory,
+                row["status"],
+                row["wall_time_s"],
+                _headline(row, item),
+            )
         gc.collect()  # PETSc objects of the last scene go now, at the same point on every rank
     return False, failed
 
@@ -521,8 +600,13 @@ def _picture(run: SweepRun) -> None:
     """sweep.png: every scene's L/Rp curve, labelled by its overrides."""
     from aspiration.plots import plot_sweep
 
-    scenes = [(", ".join(f"{k.rsplit('.', 1)[-1]}={_short(v)}" for k, v in s.overrides.items()) or "base",
-               run.out / s.directory) for s in run.scenes]
+    scenes = [
+        (
+            ", ".join(f"{k.rsplit('.', 1)[-1]}={_short(v)}" for k, v in s.overrides.items()) or "base",
+            run.out / s.directory,
+        )
+        for s in run.scenes
+    ]
     try:
         log.info("wrote %s", plot_sweep(scenes, run.out / SWEEP_PNG))
     except OSError as exc:  # the rows are what matters; a picture that cannot be written is a warning
@@ -536,19 +620,28 @@ def _report(run: SweepRun) -> int:
     statuses = [r["status"] for r in rows if r["scene_id"] in ids]
     counts = ", ".join(f"{statuses.count(s)} {s}" for s in dict.fromkeys(statuses)) or "none finished"
     missing = len(ids) - len(statuses)
-    log.info("sweep: %d scenes: %s%s; results in %s", len(ids), counts,
-             f", {missing} not run (interrupted: run again to resume)" if missing else "", run.out / SWEEP_CSV)
+    log.info(
+        "sweep: %d scenes: %s%s; results in %s",
+        len(ids),
+        counts,
+        f", {missing} not run (interrupted: run again to resume)" if missing else "",
+        run.out / SWEEP_CSV,
+    )
     return sum(status != "completed" for status in statuses)
 
 
 # -- command line -------------------------------------------------------------------------------
 
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("config", type=Path, help="the sweep file (base scene plus grid or scenes)")
     parser.add_argument("--out", type=Path, help="output directory (overrides output.directory)")
     parser.add_argument("--force", action="store_true", help="start over: forget the rows already in sweep.csv")
-    parser.add_argument("--retry-failed", action="store_true",
-                        help="rerun the scenes whose row says failed (completed ones are still skipped)")
+    parser.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="rerun the scenes whose row says failed (completed ones are still skipped)",
+    )
     parser.add_argument("--check", action="store_true", help="validate the sweep and every scene, solve nothing")
 
 
@@ -568,8 +661,10 @@ def main(args: argparse.Namespace) -> int:
     run = SweepRun(sweep, scenes, args.out or Path(sweep.output.directory), getattr(args, "verbose", False))
     code = solve(run, args, fingerprint(sweep, base))
     if code == EXIT_FAILED:
-        return report_error(f"some scenes did not complete: their rows in {run.out / SWEEP_CSV} say why "
-                            "(--retry-failed reruns them)", code)
+        return report_error(
+            f"some scenes did not complete: their rows in {run.out / SWEEP_CSV} say why (--retry-failed reruns them)",
+            code,
+        )
     return code
 
 

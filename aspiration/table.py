@@ -57,22 +57,60 @@ DEFAULT_NU = [0.3, 0.35, 0.4, 0.45, 0.5]
 # At Dc/Dp = 1.5 the continuation stops before 0.5 E on the default mesh (docs/sweeps.md)
 DEFAULT_DC_OVER_DP = [2.0, 3.0, 4.0, 6.0, 8.0, 10.0]
 DEFAULT_LOADS = [0.1, 0.2, 0.3, 0.4, 0.5]
-TABLE_COLUMNS = ("poissons_ratio", "dc_over_dp", "slope", "intercept", "curvature", "fit_centre_over_E",
-                 "slope_over_theret", "points", "max_load_over_E", "status", "scene_id")
+TABLE_COLUMNS = (
+    "poissons_ratio",
+    "dc_over_dp",
+    "slope",
+    "intercept",
+    "curvature",
+    "fit_centre_over_E",
+    "slope_over_theret",
+    "points",
+    "max_load_over_E",
+    "status",
+    "scene_id",
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--nu", type=float, nargs="+", default=DEFAULT_NU, metavar="NU",
-                        help=f"Poisson's ratios (default {' '.join(map(str, DEFAULT_NU))})")
-    parser.add_argument("--dc-over-dp", type=float, nargs="+", default=DEFAULT_DC_OVER_DP, metavar="RATIO",
-                        help=f"cell over pipette diameter (default {' '.join(map(str, DEFAULT_DC_OVER_DP))})")
-    parser.add_argument("--loads", type=float, nargs="+", default=DEFAULT_LOADS, metavar="DP_OVER_E",
-                        help=f"the pressures of every scene, in units of E "
-                             f"(default {' '.join(map(str, DEFAULT_LOADS))})")
-    parser.add_argument("--base", type=Path, help="a scene file for everything else (default: the reference "
-                        "pipette, Dp = 5 um, E = 480 Pa, tare 10 Pa, neo-Hookean, default mesh)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
-                        help="a dotted override of the base, e.g. mesh.mouth_size_over_Rp=0.1 (repeatable)")
+    parser.add_argument(
+        "--nu",
+        type=float,
+        nargs="+",
+        default=DEFAULT_NU,
+        metavar="NU",
+        help=f"Poisson's ratios (default {' '.join(map(str, DEFAULT_NU))})",
+    )
+    parser.add_argument(
+        "--dc-over-dp",
+        type=float,
+        nargs="+",
+        default=DEFAULT_DC_OVER_DP,
+        metavar="RATIO",
+        help=f"cell over pipette diameter (default {' '.join(map(str, DEFAULT_DC_OVER_DP))})",
+    )
+    parser.add_argument(
+        "--loads",
+        type=float,
+        nargs="+",
+        default=DEFAULT_LOADS,
+        metavar="DP_OVER_E",
+        help=f"the pressures of every scene, in units of E (default {' '.join(map(str, DEFAULT_LOADS))})",
+    )
+    parser.add_argument(
+        "--base",
+        type=Path,
+        help="a scene file for everything else (default: the reference "
+        "pipette, Dp = 5 um, E = 480 Pa, tare 10 Pa, neo-Hookean, default mesh)",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="settings",
+        help="a dotted override of the base, e.g. mesh.mouth_size_over_Rp=0.1 (repeatable)",
+    )
     parser.add_argument("--out", type=Path, default=Path("results/table"), help="output directory")
     parser.add_argument("--ranks-per-scene", type=int, default=1, help="ranks that share one scene")
     parser.add_argument("--force", action="store_true", help="start over: forget the scenes already solved")
@@ -97,8 +135,11 @@ def main(args: argparse.Namespace) -> int:
     unfitted = world.bcast(write_table(args.out, base, ids) if world.rank == 0 else None, root=0)
     say(f"wrote {args.out / TABLE_CSV} and {args.out / TABLE_PNG}")
     if unfitted:
-        return report_error(f"no fit at {'; '.join(unfitted)} (the scene stopped before the last load): their rows in "
-                      f"{args.out / SWEEP_CSV} say where and why", EXIT_FAILED)
+        return report_error(
+            f"no fit at {'; '.join(unfitted)} (the scene stopped before the last load): their rows in "
+            f"{args.out / SWEEP_CSV} say where and why",
+            EXIT_FAILED,
+        )
     return EXIT_OK
 
 
@@ -127,8 +168,9 @@ def table_sweep(args: argparse.Namespace) -> tuple[Sweep, dict]:
 
 def checked_loads(loads: list[float]) -> list[float]:
     if len(loads) < MIN_POINTS:
-        raise ConfigError(f"--loads {' '.join(map(str, loads))}: give at least {MIN_POINTS} loads for a line "
-                          "and its curvature")
+        raise ConfigError(
+            f"--loads {' '.join(map(str, loads))}: give at least {MIN_POINTS} loads for a line and its curvature"
+        )
     if any(b <= a for a, b in zip(loads, loads[1:])) or loads[0] <= 0:
         raise ConfigError(f"--loads {' '.join(map(str, loads))}: the loads must be positive and increasing")
     return loads
@@ -143,6 +185,7 @@ def _number(base: dict, section: str, key: str) -> float:
 
 # -- the fit ------------------------------------------------------------------------------------
 
+
 def fit_slope(loads: np.ndarray, lengths: np.ndarray) -> dict:
     """Slope and intercept of the least-squares line of L/Rp against dp/E, and the quadratic
     coefficient of the least-squares parabola through the same points. For loads symmetric
@@ -150,13 +193,25 @@ def fit_slope(loads: np.ndarray, lengths: np.ndarray) -> dict:
     another mean load x is about slope + 2 curvature (x - x0)."""
     slope, intercept = np.polyfit(loads, lengths, 1)
     curvature = np.polyfit(loads, lengths, 2)[0]
-    return {"slope": float(slope), "intercept": float(intercept), "curvature": float(curvature),
-            "fit_centre_over_E": float(np.mean(loads)), "slope_over_theret": float(slope / THERET_SLOPE),
-            "points": len(loads), "max_load_over_E": float(max(loads))}
+    return {
+        "slope": float(slope),
+        "intercept": float(intercept),
+        "curvature": float(curvature),
+        "fit_centre_over_E": float(np.mean(loads)),
+        "slope_over_theret": float(slope / THERET_SLOPE),
+        "points": len(loads),
+        "max_load_over_E": float(max(loads)),
+    }
 
 
-def corrected_modulus(slope_um_per_Pa: float, mean_pressure_Pa: float, pipette_radius_um: float,
-                      slope: float, curvature: float, fit_centre_over_E: float) -> float:
+def corrected_modulus(
+    slope_um_per_Pa: float,
+    mean_pressure_Pa: float,
+    pipette_radius_um: float,
+    slope: float,
+    curvature: float,
+    fit_centre_over_E: float,
+) -> float:
     """E from a lab's least-squares slope dL/d(dp) over loads of mean dp: the table row's line,
     moved to the lab's mean load along its curvature (docs/sweeps.md). With m = slope / Rp,
     m E = slope + 2 curvature (dp/E - centre) is a quadratic in E; its positive root."""
@@ -181,9 +236,14 @@ def table_rows(sweep_rows: list[dict], base: dict) -> list[dict]:
                 loads.append(float(name.removeprefix("length_over_Rp_at_").removesuffix("Pa")) / E)
                 lengths.append(float(value))
         order = np.argsort(loads)
-        out = {"poissons_ratio": float(row[NU_KEY]), "dc_over_dp": float(row[DIAMETER_KEY]) / Dp,
-               "points": len(loads), "max_load_over_E": max(loads, default=None), "status": row["status"],
-               "scene_id": row["scene_id"]}
+        out = {
+            "poissons_ratio": float(row[NU_KEY]),
+            "dc_over_dp": float(row[DIAMETER_KEY]) / Dp,
+            "points": len(loads),
+            "max_load_over_E": max(loads, default=None),
+            "status": row["status"],
+            "scene_id": row["scene_id"],
+        }
         if row["status"] == "completed" and len(loads) >= MIN_POINTS:
             out |= fit_slope(np.array(loads)[order], np.array(lengths)[order])
         rows.append(out)

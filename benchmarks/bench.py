@@ -29,8 +29,7 @@ FAMILIES = ["triangle", "quadrilateral"]
 def aspirate(args: list[str], cache: Path) -> float:
     env = dict(os.environ, XDG_CACHE_HOME=str(cache), OMP_NUM_THREADS="1")
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "aspiration", "-q", *args], check=True, env=env,
-                   stdout=subprocess.DEVNULL)
+    subprocess.run([sys.executable, "-m", "aspiration", "-q", *args], check=True, env=env, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 
@@ -42,16 +41,29 @@ def process_times(work: Path) -> list[dict]:
         cold = aspirate(["run", str(config), "--out", str(work / f"{name}-cold")], cache)
         warm = aspirate(["run", str(config), "--out", str(work / f"{name}-warm")], cache)
         summary = json.loads((work / f"{name}-warm" / "summary.json").read_text())
-        rows.append({"example": name, "cold_s": cold, "warm_s": warm, **summary["wall_time_s"],
-                     "states": summary["converged_states"], "newton": summary["newton"]["loading"]["iterations"],
-                     "failed_steps": summary["newton"]["loading"]["failures"],
-                     "seating_newton": summary["newton"]["seating"]["iterations"],
-                     "dofs": summary["mesh"]["dofs"], "final_L_over_Rp": summary["final"]["length_over_Rp"]})
+        rows.append(
+            {
+                "example": name,
+                "cold_s": cold,
+                "warm_s": warm,
+                **summary["wall_time_s"],
+                "states": summary["converged_states"],
+                "newton": summary["newton"]["loading"]["iterations"],
+                "failed_steps": summary["newton"]["loading"]["failures"],
+                "seating_newton": summary["newton"]["seating"]["iterations"],
+                "dofs": summary["mesh"]["dofs"],
+                "final_L_over_Rp": summary["final"]["length_over_Rp"],
+            }
+        )
     return rows
 
 
-PETSC_EVENTS = {"jacobian_s": "NewtonJacobian", "residual_s": "NewtonResidual",
-                "factor_s": "PCSetUp", "lu_solve_s": "KSPSolve"}
+PETSC_EVENTS = {
+    "jacobian_s": "NewtonJacobian",
+    "residual_s": "NewtonResidual",
+    "factor_s": "PCSetUp",
+    "lu_solve_s": "KSPSolve",
+}
 
 
 def petsc_times() -> dict[str, float]:
@@ -102,10 +114,21 @@ def accuracy_cost(work: Path) -> list[dict]:
             data["output"] = {"fields": False}
             result, wall, split = timed_run(data, work / f"{family}-{mouth}")
             lengths = [s.length for s in result.requested[1:]]
-            rows.append({"family": family, "mouth": mouth, "status": result.status, "wall_s": wall,
-                         "dofs": result.counts["dofs"], "cells": result.counts["cells"],
-                         "newton": sum(s.iterations for s in result.states), "states": len(result.states),
-                         "L": lengths, **{k: v for k, v in result.timings.items()}, **split})
+            rows.append(
+                {
+                    "family": family,
+                    "mouth": mouth,
+                    "status": result.status,
+                    "wall_s": wall,
+                    "dofs": result.counts["dofs"],
+                    "cells": result.counts["cells"],
+                    "newton": sum(s.iterations for s in result.states),
+                    "states": len(result.states),
+                    "L": lengths,
+                    **{k: v for k, v in result.timings.items()},
+                    **split,
+                }
+            )
             print(family, mouth, result.status, f"{wall:.1f}s", lengths[-1] if lengths else None, flush=True)
     return rows
 
@@ -137,10 +160,19 @@ def time_levels(work: Path) -> list[dict]:
             data.setdefault("solver", {})["time_stepping"] = {key: tol}
             result, wall, split = timed_run(data, work / f"time-{name}-{tol:g}")
             samples = {round(s.time, 9): s.length for s in result.states if s.requested}
-            runs.append({"example": name, "tolerance": tol, "default": tol == tolerances[1], "wall_s": wall,
-                         "states": len(result.states), "status": result.status,
-                         "newton": sum(s.iterations for s in result.states),
-                         "L": [samples.get(round(t, 9)) for t in times], **split})
+            runs.append(
+                {
+                    "example": name,
+                    "tolerance": tol,
+                    "default": tol == tolerances[1],
+                    "wall_s": wall,
+                    "states": len(result.states),
+                    "status": result.status,
+                    "newton": sum(s.iterations for s in result.states),
+                    "L": [samples.get(round(t, 9)) for t in times],
+                    **split,
+                }
+            )
             print(name, tol, result.status, f"{wall:.1f}s", flush=True)
         finest = runs[-1]["L"]
         for r in runs:
@@ -161,8 +193,10 @@ def richardson_reference(study: list[dict], family: str) -> tuple[list[float] | 
     order is outside [0.5, 5] (the contact noise floor dominates)."""
     import numpy as np
 
-    levels = sorted((r for r in study if r["family"] == family and r["status"] == "completed" and len(r["L"]) == 5),
-                    key=lambda r: -r["mouth"])[-3:]
+    levels = sorted(
+        (r for r in study if r["family"] == family and r["status"] == "completed" and len(r["L"]) == 5),
+        key=lambda r: -r["mouth"],
+    )[-3:]
     if len(levels) < 3:
         return None, None, "fewer than three finished levels"
     (c, m, f) = (np.array(r["L"]) for r in levels)
@@ -171,8 +205,12 @@ def richardson_reference(study: list[dict], family: str) -> tuple[list[float] | 
     order = float(np.log(d1 / d2) / np.log(ratio)) if d1 > 0 and d2 > 0 else None
     if order is None or not 0.5 <= order <= 5:
         return list(f), order, f"finest level (observed order {order} outside [0.5, 5])"
-    return list(f + (f - m) / (ratio**order - 1)), order, f"Richardson from mouth {levels[0]['mouth']:g}, " \
-        f"{levels[1]['mouth']:g}, {levels[2]['mouth']:g} Rp, observed order {order:.2f}"
+    return (
+        list(f + (f - m) / (ratio**order - 1)),
+        order,
+        f"Richardson from mouth {levels[0]['mouth']:g}, "
+        f"{levels[1]['mouth']:g}, {levels[2]['mouth']:g} Rp, observed order {order:.2f}",
+    )
 
 
 def default_mesh() -> tuple[str, float]:
@@ -188,18 +226,25 @@ def elastic_budget(process: list[dict], study: list[dict], default: tuple[str, f
     level = next((r for r in study if (r["family"], r["mouth"]) == default), None)
     startup = run["warm_s"] - run["mesh_s"] - run["jit_s"] - run["solve_s"] - run["io_s"]
     its = run["newton"] + run["seating_newton"]
-    lines = ["", "## The elastic example against the 3 s target", "",
-             f"Warm, the whole process takes {run['warm_s']:.1f} s: {startup:.2f} s of Python start-up and imports "
-             f"(dolfinx, petsc4py, pydantic), {run['mesh_s'] + run['jit_s']:.2f} s of mesh and cached forms, "
-             f"{run['solve_s']:.2f} s of solve and {run['io_s']:.2f} s of output. The solve is {its} Newton "
-             f"iterations ({run['seating_newton']} of them seating) over {run['states']} states, "
-             f"{1e3 * run['solve_s'] / its:.1f} ms each, with {run['failed_steps']} failed Newton solves (each cut a step back)."]
+    lines = [
+        "",
+        "## The elastic example against the 3 s target",
+        "",
+        f"Warm, the whole process takes {run['warm_s']:.1f} s: {startup:.2f} s of Python start-up and imports "
+        f"(dolfinx, petsc4py, pydantic), {run['mesh_s'] + run['jit_s']:.2f} s of mesh and cached forms, "
+        f"{run['solve_s']:.2f} s of solve and {run['io_s']:.2f} s of output. The solve is {its} Newton "
+        f"iterations ({run['seating_newton']} of them seating) over {run['states']} states, "
+        f"{1e3 * run['solve_s'] / its:.1f} ms each, with {run['failed_steps']} failed Newton solves "
+        "(each cut a step back).",
+    ]
     if level is not None:
         total = level.get("solve_s") or 1.0
-        lines[-1] += (f" On this mesh ({level['dofs']} dofs) an iteration is "
-                      f"{100 * level['jacobian_s'] / total:.0f}% Jacobian assembly and "
-                      f"{100 * level['factor_s'] / total:.0f}% LU factorisation (MUMPS, numeric only).")
-    lines += ["", "What bounds it, and what was tried to lower it: docs/design.md, \"Cost of a run\"."]
+        lines[-1] += (
+            f" On this mesh ({level['dofs']} dofs) an iteration is "
+            f"{100 * level['jacobian_s'] / total:.0f}% Jacobian assembly and "
+            f"{100 * level['factor_s'] / total:.0f}% LU factorisation (MUMPS, numeric only)."
+        )
+    lines += ["", 'What bounds it, and what was tried to lower it: docs/design.md, "Cost of a run".']
     return lines
 
 
@@ -229,8 +274,9 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
         pts = [r for r in done if r["family"] == family]
         ax.loglog([r["wall_s"] for r in pts], [r["error"] for r in pts], marker, label=family)
         for r in pts:
-            ax.annotate(f"{r['mouth']:g}", (r["wall_s"], r["error"]), fontsize=7, xytext=(3, 3),
-                        textcoords="offset points")
+            ax.annotate(
+                f"{r['mouth']:g}", (r["wall_s"], r["error"]), fontsize=7, xytext=(3, 3), textcoords="offset points"
+            )
     ax.loglog([r["wall_s"] for r in pareto], [r["error"] for r in pareto], "k--", lw=0.8, label="Pareto front")
     ax.axhline(5e-3, color="grey", lw=0.6, ls=":")
     ax.set_xlabel("wall time, warm (s)")
@@ -250,13 +296,16 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
         "",
         "Cold: empty JIT cache; warm: the same command again. The split is from summary.json of the warm run.",
         "",
-        "| example | cold (s) | warm (s) | mesh (s) | forms (s) | solve (s) | I/O (s) | states | Newton its | dofs | final L/Rp |",
+        "| example | cold (s) | warm (s) | mesh (s) | forms (s) | solve (s) | I/O (s) | states | Newton its | dofs "
+        "| final L/Rp |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in process:
-        lines.append(f"| {r['example']} | {r['cold_s']:.1f} | {r['warm_s']:.1f} | {r['mesh_s']:.2f} | {r['jit_s']:.2f} | "
-                     f"{r['solve_s']:.2f} | {r['io_s']:.2f} | {r['states']} | {r['newton']} | {r['dofs']} | "
-                     f"{r['final_L_over_Rp']:.5f} |")
+        lines.append(
+            f"| {r['example']} | {r['cold_s']:.1f} | {r['warm_s']:.1f} | {r['mesh_s']:.2f} | {r['jit_s']:.2f} | "
+            f"{r['solve_s']:.2f} | {r['io_s']:.2f} | {r['states']} | {r['newton']} | {r['dofs']} | "
+            f"{r['final_L_over_Rp']:.5f} |"
+        )
     values = ", ".join(f"{k} = {v['value']:.4g} +- {v['stderr']:.2g}" for k, v in fit["parameters"].items())
     lines += [
         "",
@@ -267,8 +316,11 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
         "",
         f"Error: the largest relative difference of L/Rp over the five pressures (50-500 Pa) from the reference: "
         f"triangles, {how}. "
-        + (f"The quads' own extrapolation ({quad_how}) differs from it by {cross:.1e}." if cross is not None
-           else f"No independent quad extrapolation ({quad_how})."),
+        + (
+            f"The quads' own extrapolation ({quad_how}) differs from it by {cross:.1e}."
+            if cross is not None
+            else f"No independent quad extrapolation ({quad_how})."
+        ),
         "All sizes scale together (bulk = 10 x mouth). Warm JIT, fields off. The noise floor of the contact "
         "treatment is about 1e-3 (docs/verification.md).",
         "",
@@ -278,36 +330,60 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
     default = default_mesh()
     for r in study:
         if r["status"] != "completed" or len(r["L"]) != 5:
-            lines.append(f"| {r['family']} | {r['mouth']:g} | {r['cells']} | {r['dofs']} | {r['states']} | "
-                         f"{r['newton']} | {r['wall_s']:.1f} | did not finish | |")
+            lines.append(
+                f"| {r['family']} | {r['mouth']:g} | {r['cells']} | {r['dofs']} | {r['states']} | "
+                f"{r['newton']} | {r['wall_s']:.1f} | did not finish | |"
+            )
             continue
         err = f"{r['error']:.1e}"
         mark = ", ".join(m for m, on in (("yes", r in pareto), ("default", (r["family"], r["mouth"]) == default)) if on)
-        lines.append(f"| {r['family']} | {r['mouth']:g} | {r['cells']} | {r['dofs']} | {r['states']} | "
-                     f"{r['newton']} | {r['wall_s']:.1f} | {err} | {mark} |")
-    lines += ["", "![error against time](benchmarks.png)", "",
-              "## Cost per Newton iteration against the degrees of freedom", "",
-              "From PETSc's event log around each run of the mesh study: the Jacobian and residual assembly, the LU "
-              "factorisation (MUMPS, symbolic once, numeric every iteration) and solve; 'other' is the rest of the "
-              "solve time (Python per step, contact and seal updates, quantities, CSV).", "",
-              "| family | dofs | ms / iteration | Jacobian | residual | LU factor | LU solve | other |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        lines.append(
+            f"| {r['family']} | {r['mouth']:g} | {r['cells']} | {r['dofs']} | {r['states']} | "
+            f"{r['newton']} | {r['wall_s']:.1f} | {err} | {mark} |"
+        )
+    lines += [
+        "",
+        "![error against time](benchmarks.png)",
+        "",
+        "## Cost per Newton iteration against the degrees of freedom",
+        "",
+        "From PETSc's event log around each run of the mesh study: the Jacobian and residual assembly, the LU "
+        "factorisation (MUMPS, symbolic once, numeric every iteration) and solve; 'other' is the rest of the "
+        "solve time (Python per step, contact and seal updates, quantities, CSV).",
+        "",
+        "| family | dofs | ms / iteration | Jacobian | residual | LU factor | LU solve | other |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for r in study:
         total = r.get("solve_s") or 1.0
-        lines.append(f"| {r['family']} | {r['dofs']} | {r['per_iteration_ms']:.1f} | "
-                     + " | ".join(f"{100 * r[k] / total:.0f}%" for k in
-                                  ("jacobian_s", "residual_s", "factor_s", "lu_solve_s", "other_s")) + " |")
+        lines.append(
+            f"| {r['family']} | {r['dofs']} | {r['per_iteration_ms']:.1f} | "
+            + " | ".join(
+                f"{100 * r[k] / total:.0f}%" for k in ("jacobian_s", "residual_s", "factor_s", "lu_solve_s", "other_s")
+            )
+            + " |"
+        )
     lines += elastic_budget(process, study, default)
-    lines += ["", "## Time-step levels", "",
-              "Each example with a shortened hold, over levels of its local time-error tolerance (the default is "
-              "marked); error: the max over the sample times of the relative difference of L from the finest level.",
-              "", "| example | tolerance | default | states | Newton its | wall (s) | max error of L(t) |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [
+        "",
+        "## Time-step levels",
+        "",
+        "Each example with a shortened hold, over levels of its local time-error tolerance (the default is "
+        "marked); error: the max over the sample times of the relative difference of L from the finest level.",
+        "",
+        "| example | tolerance | default | states | Newton its | wall (s) | max error of L(t) |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for r in timing:
-        err = "reference" if r["error"] is None and r["status"] == "completed" else (
-            "did not finish" if r["error"] is None else f"{r['error']:.1e}")
-        lines.append(f"| {r['example']} | {r['tolerance']:g} | {'yes' if r['default'] else ''} | {r['states']} | "
-                     f"{r['newton']} | {r['wall_s']:.1f} | {err} |")
+        err = (
+            "reference"
+            if r["error"] is None and r["status"] == "completed"
+            else ("did not finish" if r["error"] is None else f"{r['error']:.1e}")
+        )
+        lines.append(
+            f"| {r['example']} | {r['tolerance']:g} | {'yes' if r['default'] else ''} | {r['states']} | "
+            f"{r['newton']} | {r['wall_s']:.1f} | {err} |"
+        )
     lines.append("")
     (ROOT / "docs" / "benchmarks.md").write_text("\n".join(lines))
 
@@ -318,6 +394,7 @@ def main() -> int:
         process = process_times(work)
         fit = fit_time(work)
         import dolfinx_solver  # noqa: F401  (before petsc4py)
+
         from petsc4py import PETSc
 
         PETSc.Log.begin()

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import ufl
 
+from forms._types import Scalar
 from forms.kinematics import radius
 
 
@@ -41,8 +42,8 @@ def inverse_right_cauchy_green_in_plane(F) -> ufl.core.expr.Expr:
 class Darcy:
     """Permeability (nondimensional, 1/s) and the time step dt (s)."""
 
-    permeability: object
-    dt: object
+    permeability: Scalar
+    dt: Scalar
 
     def reference_flux(self, F, p) -> ufl.core.expr.Expr:
         """Q = -k J C^-1 grad_X p: the Darcy flux per reference area (pulled back by Piola)."""
@@ -86,7 +87,8 @@ def cell_size(mesh):
     space = fem.functionspace(mesh, ("DG", 0))
     h = fem.Function(space, name="cell_size")
     tdim = mesh.topology.dim
-    cells = np.arange(mesh.topology.index_map(tdim).size_local + mesh.topology.index_map(tdim).num_ghosts,
-                      dtype=np.int32)
+    cells = np.arange(
+        mesh.topology.index_map(tdim).size_local + mesh.topology.index_map(tdim).num_ghosts, dtype=np.int32
+    )
     h.x.array[:] = dolfinx.cpp.mesh.h(mesh._cpp_object, tdim, cells)
     return h

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import ufl
 
+from forms._types import Scalar
+
 
 @dataclass(frozen=True)
 class RoundedEdgeGap:
@@ -29,9 +31,9 @@ class RoundedEdgeGap:
     bore, at smaller r; +1: the outside), superellipse exponent n."""
 
     centre: tuple[object, object]
-    size: object
+    size: Scalar
     toward_r: float
-    exponent: object
+    exponent: Scalar
 
     def contains(self, r, z):
         """The quadrant of the rounding: between its two faces, below its centre."""
@@ -55,7 +57,7 @@ def superellipse_distance(p, q, size, n):
 class PipetteProfile:
     """The wall's outer radius Ro and its two roundings (units of Rp)."""
 
-    outer_radius: object
+    outer_radius: Scalar
     mouth: RoundedEdgeGap
     outer: RoundedEdgeGap
 
@@ -85,8 +87,8 @@ class PenaltyContact:
     """Penalty eps (G/Rp; a constant or a cell field) and onset band (G, in contact pressure)."""
 
     profile: PipetteProfile
-    penalty: object
-    smoothing: object
+    penalty: Scalar
+    smoothing: Scalar
 
     def penetration(self, x) -> ufl.core.expr.Expr:
         return -self.profile.gap(x)

@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import ufl
 
+from forms._types import Scalar
+
 
 def isochoric_inverse_cauchy_green(F) -> ufl.core.expr.Expr:
     """Cbar^-1 = J^(2/3) (F^T F)^-1."""
@@ -41,8 +43,8 @@ def isochoric_inverse_cauchy_green(F) -> ufl.core.expr.Expr:
 class MaxwellMode:
     """Modulus Gv = beta G and relaxation time lambda (floats or Constants); dt is the step."""
 
-    shear_modulus: object
-    relaxation_time: object
+    shear_modulus: Scalar
+    relaxation_time: Scalar
 
     def forcing_rate(self, F_old, F_new, dt) -> ufl.core.expr.Expr:
         """The step's constant forcing -Gv m (Cbar^-1_{n+1} - Cbar^-1_n) / dt."""
@@ -64,4 +66,3 @@ class MaxwellMode:
     def first_piola(S, F) -> ufl.core.expr.Expr:
         """J tau_v F^-T = J F S: what the Maxwell mode adds to the first Piola stress."""
         return ufl.det(F) * F * S
-

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import ufl
 
+from forms._types import Scalar
 from forms.kinematics import area_vector, in_plane, radius
 
 # Angles are measured from the fillet's mid direction (225 deg, pointing down and into the
@@ -55,8 +56,8 @@ class Seal:
     """The seal ray: fillet centre (r, z), its angle theta_s and half-width w (radians)."""
 
     fillet_centre: tuple[object, object]
-    angle: object
-    half_width: object
+    angle: Scalar
+    half_width: Scalar
 
     def angle_of(self, x) -> ufl.core.expr.Expr:
         """Angle of the current point x around the fillet centre, 0 at 225 deg."""

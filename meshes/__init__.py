@@ -4,8 +4,8 @@ This package knows nothing of forms or configs: it turns numbers into tagged dol
 """
 
 from meshes.cell import CellMesh, CellPlacement, Tags, cell_in_pipette, place_cell
-from meshes.pipette import PipetteWall, RoundedEdge, superellipse_size
 from meshes.column import ColumnMesh, ColumnTags, column
+from meshes.pipette import PipetteWall, RoundedEdge, superellipse_size
 from meshes.shell import ShellMesh, ShellTags, thick_shell
 
 __all__ = [

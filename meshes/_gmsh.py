@@ -8,11 +8,12 @@ import threading
 from collections.abc import Iterator
 from typing import Literal
 
-import gmsh
-from mpi4py import MPI
-
 import dolfinx_solver  # noqa: F401  (must precede dolfinx)
+
+import gmsh
 from dolfinx.io import gmsh as dolfinx_gmsh
+from dolfinx.mesh import Mesh, MeshTags
+from mpi4py import MPI
 
 Element = Literal["quadrilateral", "triangle"]
 GMSH_RANK = 0
@@ -74,12 +75,16 @@ def set_element_options(element: Element, *, size_from_points: bool = False) -> 
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
 
 
-def generate_and_convert(model: gmsh.model | None, comm: MPI.Comm) -> dolfinx_gmsh.MeshData:
-    """Generate the 2D second-order mesh on rank 0 and distribute it over comm."""
+def generate_and_convert(model: gmsh.model | None, comm: MPI.Comm) -> tuple[Mesh, MeshTags]:
+    """Generate the 2D second-order mesh on rank 0 and distribute it over comm: the mesh and its
+    facet tags (every mesh here tags its boundary curves)."""
     if model is not None:
         model.mesh.generate(2)
         model.mesh.setOrder(2)
-    return dolfinx_gmsh.model_to_mesh(model if model is not None else gmsh.model, comm, GMSH_RANK, gdim=2)
+    data = dolfinx_gmsh.model_to_mesh(model if model is not None else gmsh.model, comm, GMSH_RANK, gdim=2)
+    if data.facet_tags is None:
+        raise RuntimeError("the gmsh model has no physical boundary curves to tag")
+    return data.mesh, data.facet_tags
 
 
 SIZE_GROWTH = 0.3  # element size grows by this much per unit distance from a refined point

@@ -11,10 +11,10 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-from mpi4py import MPI
-
 import dolfinx_solver  # noqa: F401
+
 import dolfinx
+from mpi4py import MPI
 
 from meshes._gmsh import Element, generate_and_convert, gmsh_model, grade_sizes, set_element_options
 from meshes.pipette import PipetteWall
@@ -96,13 +96,13 @@ def cell_in_pipette(
     with gmsh_model("cell", comm) as model:
         if model is not None:
             band, top = _build_cell_geometry(model, place, alpha_band, alpha_end)
-            refined = [(1, band, mouth_size), (0, top, tongue_size)]
+            refined: list[tuple] = [(1, band, mouth_size), (0, top, tongue_size)]
             if surface_size is not None and surface_size < mouth_size:
                 refined.append((1, band, surface_size, 0.0, (mouth_size - surface_size) / surface_depth))
             grade_sizes(model, refined, bulk_size)
             set_element_options(element)
-        data = generate_and_convert(model, comm)
-    return CellMesh(data.mesh, data.facet_tags, place, alpha_end)
+        mesh, facet_tags = generate_and_convert(model, comm)
+    return CellMesh(mesh, facet_tags, place, alpha_end)
 
 
 def _build_cell_geometry(model, place: CellPlacement, alpha_band: float, alpha_end: float) -> tuple[int, int]:

@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
-from mpi4py import MPI
-
 import dolfinx_solver  # noqa: F401
+
 import dolfinx
+from mpi4py import MPI
 
 from meshes._gmsh import Element, generate_and_convert, gmsh_model, set_element_options
 
@@ -31,8 +31,15 @@ class ColumnMesh:
     height: float
 
 
-def column(radius: float, height: float, *, layers: int, progression: float = 1.0,
-           element: Element = "quadrilateral", comm: MPI.Comm = MPI.COMM_WORLD) -> ColumnMesh:
+def column(
+    radius: float,
+    height: float,
+    *,
+    layers: int,
+    progression: float = 1.0,
+    element: Element = "quadrilateral",
+    comm: MPI.Comm = MPI.COMM_WORLD,
+) -> ColumnMesh:
     """Structured quadratic mesh with `layers` elements in z, graded toward the top by
     `progression` (> 1 refines at z = h), and one element across the radius."""
     with gmsh_model("column", comm) as model:
@@ -51,9 +58,13 @@ def column(radius: float, height: float, *, layers: int, progression: float = 1.
                 geo.mesh.setRecombine(2, surface)
             geo.synchronize()
             model.addPhysicalGroup(2, [surface], COLUMN_CELLS)
-            for curve, tag in ((axis, ColumnTags.AXIS), (side, ColumnTags.SIDE),
-                               (bottom, ColumnTags.BOTTOM), (top, ColumnTags.TOP)):
+            for curve, tag in (
+                (axis, ColumnTags.AXIS),
+                (side, ColumnTags.SIDE),
+                (bottom, ColumnTags.BOTTOM),
+                (top, ColumnTags.TOP),
+            ):
                 model.addPhysicalGroup(1, [curve], tag)
             set_element_options(element, size_from_points=True)
-        data = generate_and_convert(model, comm)
-    return ColumnMesh(data.mesh, data.facet_tags, radius, height)
+        mesh, facet_tags = generate_and_convert(model, comm)
+    return ColumnMesh(mesh, facet_tags, radius, height)

@@ -6,10 +6,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
-from mpi4py import MPI
-
 import dolfinx_solver  # noqa: F401
+
 import dolfinx
+from mpi4py import MPI
 
 from meshes._gmsh import Element, generate_and_convert, gmsh_model, set_element_options
 
@@ -51,7 +51,8 @@ def thick_shell(
             o = geo.addPoint(0, 0, 0, size if a == 0 else 0.0)  # the disc's corner, else only the arcs' centre
             if a > 0:
                 inner_end, outer_start, outer_end, inner_start = (
-                    geo.addPoint(x, z, 0, size) for x, z in ((a, 0), (b, 0), (0, b), (0, a)))
+                    geo.addPoint(x, z, 0, size) for x, z in ((a, 0), (b, 0), (0, b), (0, a))
+                )
             else:
                 outer_start, outer_end = (geo.addPoint(x, z, 0, size) for x, z in ((b, 0), (0, b)))
                 inner_start = inner_end = o
@@ -70,5 +71,5 @@ def thick_shell(
             for curve, tag in tagged:
                 model.addPhysicalGroup(1, [curve], tag)
             set_element_options(element, size_from_points=True)
-        data = generate_and_convert(model, comm)
-    return ShellMesh(data.mesh, data.facet_tags, a, b)
+        mesh, facet_tags = generate_and_convert(model, comm)
+    return ShellMesh(mesh, facet_tags, a, b)

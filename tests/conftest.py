@@ -5,10 +5,10 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
+import dolfinx_solver  # noqa: F401
+
 import pytest
 import yaml
-
-import dolfinx_solver  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

@@ -24,7 +24,7 @@ EXPECTED = {
     "youngs_modulus_string.yaml": "material.youngs_modulus_Pa = '480 Pa': must be a number",
     "cell_smaller_than_pipette.yaml": "cell.diameter_um = 4 must exceed pipette.inner_diameter_um = 5",
     "corner_larger_than_wall.yaml": "pipette.corner_radius_um = 1.5 rounds 2.13 um of the end face, more than "
-                                    "pipette.wall_thickness_um = 1.25",
+    "pipette.wall_thickness_um = 1.25",
     "zero_wall_thickness.yaml": "pipette.wall_thickness_um = 0.0: must be > 0",
     "empty_pressures.yaml": "loading.pressures_Pa = []: must not be empty",
     "pressure_below_tare.yaml": "loading.pressures_Pa[0] = 5 is below loading.tare_pressure_Pa = 10",

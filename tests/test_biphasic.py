@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 import pytest
+from conftest import scene_dict
 
 from aspiration.config import parse_scene
 from aspiration.run import run_scene
-from conftest import scene_dict
 
 E, NU, TARE = 480.0, 0.4, 10.0
 COARSE = {"mesh__mouth_size_over_Rp": 0.07, "mesh__bulk_size_over_Rp": 0.7, "output__fields": False}
@@ -18,10 +18,15 @@ K_CELL = 7.7e-15  # m^4 / (N s), docs/model.md §4; the drainage time Rp^2 / (H_
 
 
 def biphasic(permeability, protocol, **changes):
-    material = {"model": "biphasic", "youngs_modulus_Pa": E, "poissons_ratio": NU,
-                "permeability_m4_per_Ns": permeability}
-    return scene_dict(material=material, loading__pressures_Pa=None, loading__protocol=protocol,
-                      **{**COARSE, **changes})
+    material = {
+        "model": "biphasic",
+        "youngs_modulus_Pa": E,
+        "poissons_ratio": NU,
+        "permeability_m4_per_Ns": permeability,
+    }
+    return scene_dict(
+        material=material, loading__pressures_Pa=None, loading__protocol=protocol, **{**COARSE, **changes}
+    )
 
 
 def run(tmp_path, data):
@@ -31,8 +36,11 @@ def run(tmp_path, data):
 
 
 def elastic_length(tmp_path, pressure_Pa, youngs=E, nu=NU, **changes):
-    data = scene_dict(material={"model": "neo-hookean", "youngs_modulus_Pa": youngs, "poissons_ratio": nu},
-                      loading__pressures_Pa=[pressure_Pa], **{**COARSE, **changes})
+    data = scene_dict(
+        material={"model": "neo-hookean", "youngs_modulus_Pa": youngs, "poissons_ratio": nu},
+        loading__pressures_Pa=[pressure_Pa],
+        **{**COARSE, **changes},
+    )
     return run(tmp_path, data).states[-1].length
 
 
@@ -56,8 +64,11 @@ def test_mass_balance_volume_loss_is_the_integrated_outflow(tmp_path):
 def test_drained_limit_without_seepage_is_the_compressible_elastic_cell(tmp_path):
     """With the pipette fluid at bath pressure (no pressure difference across the cell), a long
     hold drains the cell to the compressible elastic (S4) solution, within 0.5%."""
-    data = biphasic(K_CELL, [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.5}, {"hold_s": 30.0}],
-                    solver__darcy={"lumen_pressure": "bath"})
+    data = biphasic(
+        K_CELL,
+        [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.5}, {"hold_s": 30.0}],
+        solver__darcy={"lumen_pressure": "bath"},
+    )
     drained = run(tmp_path / "bi", data).states[-1].length
     assert drained == pytest.approx(elastic_length(tmp_path / "el", TARE + 150.0), rel=5e-3)
 
@@ -86,11 +97,16 @@ def test_undrained_limit_is_the_incompressible_elastic_cell(tmp_path):
     experiment), so the biphasic cell sits in the mouth as the compressible one does; at a 10 Pa
     tare that seating differs from the incompressible cell's enough to move L by 1.5% (the
     same tare effect as in the Maxwell jump test), at 1 Pa by 0.3%."""
-    result = run(tmp_path / "bi", biphasic(1e-20, [{"ramp_to_Pa": UNDRAINED_TARE + 150.0, "over_s": 0.5}],
-                                           loading__tare_pressure_Pa=UNDRAINED_TARE))
+    result = run(
+        tmp_path / "bi",
+        biphasic(
+            1e-20, [{"ramp_to_Pa": UNDRAINED_TARE + 150.0, "over_s": 0.5}], loading__tare_pressure_Pa=UNDRAINED_TARE
+        ),
+    )
     G = E / (2 * (1 + NU))
-    incompressible = elastic_length(tmp_path / "el", UNDRAINED_TARE + 150.0, youngs=3 * G, nu=0.5,
-                                    loading__tare_pressure_Pa=UNDRAINED_TARE)
+    incompressible = elastic_length(
+        tmp_path / "el", UNDRAINED_TARE + 150.0, youngs=3 * G, nu=0.5, loading__tare_pressure_Pa=UNDRAINED_TARE
+    )
     assert result.states[-1].length == pytest.approx(incompressible, rel=1e-2)
 
 
@@ -112,7 +128,7 @@ def significant_extrema(values: np.ndarray, threshold: float) -> int:
 
 def test_significant_extrema_tells_a_bump_from_a_checkerboard():
     x = np.linspace(0.0, 1.0, 41)
-    bump = np.exp(-((x - 0.5) / 0.1) ** 2)
+    bump = np.exp(-(((x - 0.5) / 0.1) ** 2))
     assert significant_extrema(bump, 0.02) == 1
     assert significant_extrema(bump + 0.3 * (-1) ** np.arange(41), 0.02) >= 30
 
@@ -125,8 +141,12 @@ def test_near_undrained_pressure_is_smooth_near_the_seal(tmp_path):
     vertex."""
     from aspiration.plots import read_fields
 
-    data = biphasic(1e-20, [{"ramp_to_Pa": UNDRAINED_TARE + 150.0, "over_s": 0.5}], loading__tare_pressure_Pa=UNDRAINED_TARE,
-                    output__fields=True)
+    data = biphasic(
+        1e-20,
+        [{"ramp_to_Pa": UNDRAINED_TARE + 150.0, "over_s": 0.5}],
+        loading__tare_pressure_Pa=UNDRAINED_TARE,
+        output__fields=True,
+    )
     run(tmp_path, data)
     summary = json.loads((tmp_path / "summary.json").read_text())
     fields = read_fields(tmp_path, summary)
@@ -160,8 +180,9 @@ def test_time_step_convergence_is_first_order(tmp_path):
     protocol = [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.0}, {"hold_s": 0.25}]
     lengths = []
     for dt in (0.025, 0.0125, 0.00625):
-        data = biphasic(K_CELL, protocol, solver__time_stepping={"fixed_step_s": dt},
-                        solver__darcy={"lumen_pressure": "bath"})
+        data = biphasic(
+            K_CELL, protocol, solver__time_stepping={"fixed_step_s": dt}, solver__darcy={"lumen_pressure": "bath"}
+        )
         lengths.append(run(tmp_path / f"dt{dt}", data).states[-1].length)
     order = math.log2(abs(lengths[0] - lengths[1]) / abs(lengths[1] - lengths[2]))
     assert order == pytest.approx(1.0, abs=0.2)
@@ -172,8 +193,10 @@ def test_default_stepping_is_within_half_a_percent_of_the_refined_curve(tmp_path
     fixed 0.0125 s steps (whose time error is about 1e-5), at the ramp end and in the hold."""
     protocol = [{"ramp_to_Pa": TARE + 150.0, "over_s": 0.5}, {"hold_s": 2.5}]
     times = [0.5, 1.0, 1.5, 3.0]
-    refined = run(tmp_path / "refined", biphasic(K_CELL, protocol, solver__time_stepping={"fixed_step_s": 0.0125},
-                                                 output__times_s=times))
+    refined = run(
+        tmp_path / "refined",
+        biphasic(K_CELL, protocol, solver__time_stepping={"fixed_step_s": 0.0125}, output__times_s=times),
+    )
     default = run(tmp_path / "default", biphasic(K_CELL, protocol, output__times_s=times))
     for t in times:
         assert length_at(default, t) == pytest.approx(length_at(refined, t), rel=5e-3)

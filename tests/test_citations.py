@@ -9,8 +9,15 @@ import subprocess
 
 from conftest import ROOT
 
-CORE = ("aspiration/driver.py", "aspiration/newton.py", "aspiration/problem.py", "aspiration/quantities.py",
-        "aspiration/stepping.py", "forms/", "meshes/")
+CORE = (
+    "aspiration/driver.py",
+    "aspiration/newton.py",
+    "aspiration/problem.py",
+    "aspiration/quantities.py",
+    "aspiration/stepping.py",
+    "forms/",
+    "meshes/",
+)
 OUTSIDE = re.compile(r"\b[Ss]pec\b ?§|\bthe spec\b|spec/physics|/work/shared|shared notes")
 
 

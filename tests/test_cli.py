@@ -8,10 +8,10 @@ import importlib.metadata
 import tomllib
 
 import pytest
+from conftest import EXAMPLES, ROOT
 
 import aspiration
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, _parser, main
-from conftest import EXAMPLES, ROOT
 
 
 def test_version_is_one_string_written_once(capsys):
@@ -22,9 +22,19 @@ def test_version_is_one_string_written_once(capsys):
     assert importlib.metadata.version("aspiration") == aspiration.__version__
 
 
-@pytest.mark.parametrize("argv", [["-q", "run", "x.yaml"], ["run", "-q", "x.yaml"], ["run", "x.yaml", "--quiet"],
-                                  ["sweep", "-q", "x.yaml"], ["fit", "x.yaml", "-q"], ["table", "-q"],
-                                  ["plot", "results", "-q"], ["check", "-q", "x.yaml"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["-q", "run", "x.yaml"],
+        ["run", "-q", "x.yaml"],
+        ["run", "x.yaml", "--quiet"],
+        ["sweep", "-q", "x.yaml"],
+        ["fit", "x.yaml", "-q"],
+        ["table", "-q"],
+        ["plot", "results", "-q"],
+        ["check", "-q", "x.yaml"],
+    ],
+)
 def test_quiet_is_accepted_before_and_after_the_subcommand(argv):
     args = _parser().parse_args(argv)
     assert args.quiet is True and args.verbose is False
@@ -55,8 +65,14 @@ def test_every_argument_of_every_command_has_help():
     undocumented = [f"{where} {action.dest}" for where, action in _actions(_parser()) if not action.help]
     assert not undocumented
     commands = {where for where, _ in _actions(_parser())}
-    assert {"aspirate run", "aspirate check", "aspirate plot", "aspirate sweep", "aspirate fit",
-            "aspirate table"} <= commands
+    assert {
+        "aspirate run",
+        "aspirate check",
+        "aspirate plot",
+        "aspirate sweep",
+        "aspirate fit",
+        "aspirate table",
+    } <= commands
 
 
 def test_main_returns_the_exit_code_for_usage_errors_and_help(capsys):

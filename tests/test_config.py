@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 import yaml
+from conftest import EXAMPLES, scene_dict
 
 from aspiration.cli import EXIT_BAD_INPUT, main
 from aspiration.config import ConfigError, parse_scene
-from conftest import EXAMPLES, scene_dict
 
 
 def test_example_parses_with_defaults():
@@ -25,24 +25,37 @@ def test_example_parses_with_defaults():
         ({"cell__diameter_um": 4.0}, "cell.diameter_um = 4 must exceed pipette.inner_diameter_um = 5"),
         ({"material__youngs_modulus_Pa": "soft"}, "material.youngs_modulus_Pa = 'soft': must be a number"),
         ({"loading__pressures_Pa": [50, 5]}, "loading.pressures_Pa[1] = 5 is below loading.tare_pressure_Pa = 10"),
-        ({"pipette__corner_radius_um": 2.0}, "pipette.corner_radius_um = 2 rounds 2.84 um of the end face, more than "
-                                             "pipette.wall_thickness_um = 1.25"),
+        (
+            {"pipette__corner_radius_um": 2.0},
+            "pipette.corner_radius_um = 2 rounds 2.84 um of the end face, more than pipette.wall_thickness_um = 1.25",
+        ),
         ({"output__times_s": [5.0]}, "output.times_s is for protocol runs"),
         ({"mesh__element": "hexahedron"}, "mesh.element = 'hexahedron': must be one of"),
-        ({"pipette__outer_corner_radius_um": 1.0},
-         "pipette.outer_corner_radius_um = 1 and the mouth's 0.375 round 1.95 um of the end face, more than "
-         "pipette.wall_thickness_um = 1.25"),
+        (
+            {"pipette__outer_corner_radius_um": 1.0},
+            "pipette.outer_corner_radius_um = 1 and the mouth's 0.375 round 1.95 um of the end face, more than "
+            "pipette.wall_thickness_um = 1.25",
+        ),
         ({"pipette__fillet_exponent": 1.5}, "pipette.fillet_exponent = 1.5: must be >= 2"),
         ({"pipette__outer_corner_radius_um": 0.0}, "pipette.outer_corner_radius_um = 0.0: must be > 0"),
         ({"pipette__outer_corner_radius_um": "round"}, "pipette.outer_corner_radius_um = 'round': must be a number"),
         ({"material__volumetric": "cubic"}, "material.volumetric = 'cubic': must be one of 'quadratic' or 'log'"),
         ({"material__volumetric": None}, "material.volumetric = None: must be one of 'quadratic' or 'log'"),
         ({"material__cortical_tension_N_per_m": -1e-4}, "material.cortical_tension_N_per_m = -0.0001: must be >= 0"),
-        ({"material__cortical_tension_N_per_m": "1e-4 N/m"},
-         "material.cortical_tension_N_per_m = '1e-4 N/m': must be a number"),
-        ({"material__model": "biphasic", "material__permeability_m4_per_Ns": 1e-15, "material__beta": 1.0,
-          "loading__pressures_Pa": None, "loading__protocol": [{"hold_s": 1.0}]},
-         "material.beta belongs to solid: viscoelastic"),
+        (
+            {"material__cortical_tension_N_per_m": "1e-4 N/m"},
+            "material.cortical_tension_N_per_m = '1e-4 N/m': must be a number",
+        ),
+        (
+            {
+                "material__model": "biphasic",
+                "material__permeability_m4_per_Ns": 1e-15,
+                "material__beta": 1.0,
+                "loading__pressures_Pa": None,
+                "loading__protocol": [{"hold_s": 1.0}],
+            },
+            "material.beta belongs to solid: viscoelastic",
+        ),
         ({"material__model": "rubber"}, "material.model = 'rubber': must be one of"),
         ({"loading__protocol": [{"hold_s": 10.0}]}, "give exactly one of loading.pressures_Pa"),
         ({"loading__pressures_Pa": None, "loading__protocol": [{"hold_s": 10.0}]}, "needs a time-dependent material"),

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import math
 
+import dolfinx_solver  # noqa: F401
+
 import numpy as np
 import pytest
 import ufl
-from mpi4py import MPI
-
-import dolfinx_solver  # noqa: F401
 from dolfinx import fem
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from aspiration.config import NewtonSettings
@@ -66,10 +66,13 @@ def test_confined_compression_creep_follows_the_series(element):
     bcs = []
     for tag, component in ((ColumnTags.AXIS, 0), (ColumnTags.SIDE, 0), (ColumnTags.BOTTOM, 1)):
         sub = W.sub(0).sub(component)
-        bcs.append(fem.dirichletbc(PETSc.ScalarType(0), fem.locate_dofs_topological(sub, fdim, tags.find(int(tag))), sub))
+        bcs.append(
+            fem.dirichletbc(PETSc.ScalarType(0), fem.locate_dofs_topological(sub, fdim, tags.find(int(tag))), sub)
+        )
     solver = NewtonSolver(residual, w, bcs, prefix="confined_", settings=NewtonSettings(rtol=1e-9, atol=1e-13))
-    top = fem.locate_dofs_geometrical((W.sub(0).sub(1), W.sub(0).sub(1).collapse()[0]),
-                                      lambda x: np.isclose(x[1], HEIGHT) & np.isclose(x[0], 0.0))[0]
+    top = fem.locate_dofs_geometrical(
+        (W.sub(0).sub(1), W.sub(0).sub(1).collapse()[0]), lambda x: np.isclose(x[1], HEIGHT) & np.isclose(x[0], 0.0)
+    )[0]
     owned = top[top < W.dofmap.index_map.size_local * W.dofmap.index_map_bs]
 
     scale = HEIGHT**2 / (H_A * K)  # t = t_hat * scale

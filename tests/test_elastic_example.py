@@ -7,11 +7,11 @@ import json
 
 import numpy as np
 import pytest
+from conftest import EXAMPLES
 
 from aspiration.cli import main
 from aspiration.config import load_scene
 from aspiration.run import run_scene
-from conftest import EXAMPLES
 
 
 @pytest.fixture(scope="module")

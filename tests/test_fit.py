@@ -9,22 +9,20 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import os
+import subprocess
 import sys
 
 import numpy as np
 import pytest
 import yaml
+from conftest import EXAMPLES, scene_dict
 from mpi4py import MPI
 
+import aspiration
 from aspiration import fit
 from aspiration.config import ConfigError, parse_scene
-from aspiration.driver import AspirationRun, Equilibrium
-from aspiration.geometry import build_geometry
 from aspiration.half_space import AVERAGE_CELL, sato_length_over_Rp
-from aspiration.problem import build_problem
-from conftest import EXAMPLES, scene_dict
 
 MESH = {"mesh__mouth_size_over_Rp": 0.07, "mesh__bulk_size_over_Rp": 0.7, "output__fields": False}
 RP_UM = 2.5
@@ -33,25 +31,33 @@ NU = 0.4
 CREEP_STEP_PA, RAMP_S, HOLD_S = 150.0, 0.5, 30.0
 CREEP_TIMES = np.round(np.arange(0.2, HOLD_S + 0.1, 0.2), 10)  # inside the ramp too
 CREEP_TRUE = {"youngs_modulus_Pa": 480.0, "beta": 1.0, "relaxation_time_s": 4.0}
-CREEP_FIT = {"youngs_modulus_Pa": {"initial": 360.0, "bounds": [100.0, 3000.0]},
-             "beta": {"initial": 0.6, "bounds": [0.0, 10.0]},
-             "relaxation_time_s": {"initial": 8.0, "bounds": [0.5, 100.0]}}
+CREEP_FIT = {
+    "youngs_modulus_Pa": {"initial": 360.0, "bounds": [100.0, 3000.0]},
+    "beta": {"initial": 0.6, "bounds": [0.0, 10.0]},
+    "relaxation_time_s": {"initial": 8.0, "bounds": [0.5, 100.0]},
+}
 ELASTIC_PRESSURES = [40.0, 80.0, 120.0, 160.0, 200.0]
 ELASTIC_TRUE_E = 480.0
 
 
 def creep_dict(material: dict, fit_section: dict | None = None) -> dict:
-    data = scene_dict(material={"model": "viscoelastic", "poissons_ratio": NU, **material},
-                      loading__pressures_Pa=None,
-                      loading__protocol=[{"ramp_to_Pa": CREEP_STEP_PA, "over_s": RAMP_S}, {"hold_s": HOLD_S}], **MESH)
+    data = scene_dict(
+        material={"model": "viscoelastic", "poissons_ratio": NU, **material},
+        loading__pressures_Pa=None,
+        loading__protocol=[{"ramp_to_Pa": CREEP_STEP_PA, "over_s": RAMP_S}, {"hold_s": HOLD_S}],
+        **MESH,
+    )
     if fit_section is not None:
         data["fit"] = fit_section
     return data
 
 
 def elastic_dict(youngs_Pa: float, fit_section: dict | None = None) -> dict:
-    data = scene_dict(material={"model": "neo-hookean", "youngs_modulus_Pa": youngs_Pa, "poissons_ratio": NU},
-                      loading__pressures_Pa=ELASTIC_PRESSURES, **MESH)
+    data = scene_dict(
+        material={"model": "neo-hookean", "youngs_modulus_Pa": youngs_Pa, "poissons_ratio": NU},
+        loading__pressures_Pa=ELASTIC_PRESSURES,
+        **MESH,
+    )
     if fit_section is not None:
         data["fit"] = fit_section
     return data
@@ -59,12 +65,9 @@ def elastic_dict(youngs_Pa: float, fit_section: dict | None = None) -> dict:
 
 def solve(data: dict) -> list:
     """A full solve as `aspirate run` does it (seated at the real tare), without files."""
-    scene = parse_scene(data)
-    problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
-    run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
-    run.seat()
-    run.load()
-    return run.states
+    solution = aspiration.solve(parse_scene(data), MPI.COMM_SELF)
+    assert solution.completed, solution.message
+    return solution.states
 
 
 def noisy(lengths_um: np.ndarray, seed: int) -> np.ndarray:
@@ -88,8 +91,10 @@ BAD_DATA = {
     "header_only": ("time_s,length_um\n", "no rows below the header"),
     "not_a_number": ("time_s,length_um\n1,0.5\n2,abc\n3,0.7\n", "line 3: length_um = 'abc' is not a number"),
     "after_protocol": ("time_s,length_um\n1,0.5\n2,0.6\n3,0.6\n40,0.7\n", "time_s = 40 in"),
-    "equilibria_for_creep_model": ("pressure_Pa,length_um\n50,0.5\n60,0.6\n70,0.7\n80,0.8\n",
-                                   "holds equilibria (pressure_Pa) but material.model = 'viscoelastic'"),
+    "equilibria_for_creep_model": (
+        "pressure_Pa,length_um\n50,0.5\n60,0.6\n70,0.7\n80,0.8\n",
+        "holds equilibria (pressure_Pa) but material.model = 'viscoelastic'",
+    ),
 }
 
 
@@ -108,21 +113,38 @@ def test_bad_data_file_is_one_line_and_exit_2(tmp_path, capsys, case):
 def test_aspirate_fit_reports_bad_data_without_traceback(tmp_path):
     args = write_case(tmp_path, creep_dict({}, {"data": "data.csv", "parameters": CREEP_FIT}), "", [], [])
     (tmp_path / "data.csv").write_text("time_s,length_um\n1,0.5\n0.5,0.6\n")
-    done = subprocess.run([sys.executable, "-m", "aspiration", "fit", str(args.config)], capture_output=True, text=True,
-                          cwd=tmp_path, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "aspiration", "fit", str(args.config)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
         f"aspirate: error: {tmp_path / 'data.csv'} line 3: time_s = 0.5 does not increase (the row before has 1): "
-        "give the rows in time order, each time once"]
+        "give the rows in time order, each time once"
+    ]
 
 
-@pytest.mark.parametrize(("change", "expected"), [
-    ({"beta": {"initial": 20.0, "bounds": [0.0, 10.0]}}, "fit.parameters.beta: initial = 20 is outside bounds [0, 10]"),
-    ({"beta": {"initial": 1.0, "bounds": [10.0, 0.0]}}, "fit.parameters.beta: bounds = [10.0, 0.0]: give [lower, upper]"),
-    ({"relaxation_time_s": {"initial": 1.0, "bounds": [0.0, 10.0]}}, "relaxation_time_s.bounds = [0.0, 10.0]: the lower "
-                                                                     "bound must be > 0"),
-    ({"poissons_ratio": {"initial": 0.4, "bounds": [0.0, 0.5]}}, "fit.parameters.poissons_ratio: unknown key"),
-])
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (
+            {"beta": {"initial": 20.0, "bounds": [0.0, 10.0]}},
+            "fit.parameters.beta: initial = 20 is outside bounds [0, 10]",
+        ),
+        (
+            {"beta": {"initial": 1.0, "bounds": [10.0, 0.0]}},
+            "fit.parameters.beta: bounds = [10.0, 0.0]: give [lower, upper]",
+        ),
+        (
+            {"relaxation_time_s": {"initial": 1.0, "bounds": [0.0, 10.0]}},
+            "relaxation_time_s.bounds = [0.0, 10.0]: the lower bound must be > 0",
+        ),
+        ({"poissons_ratio": {"initial": 0.4, "bounds": [0.0, 0.5]}}, "fit.parameters.poissons_ratio: unknown key"),
+    ],
+)
 def test_bad_fit_section_is_one_line(change, expected):
     with pytest.raises(ConfigError) as info:
         parse_scene(creep_dict({}, {"data": "data.csv", "parameters": {**CREEP_FIT, **change}}))
@@ -136,8 +158,9 @@ def test_fit_rejects_parameters_the_model_lacks_and_long_protocols():
     data["loading"]["protocol"] += [{"ramp_to_Pa": 10.0, "over_s": 0.5}, {"hold_s": 10.0}]
     with pytest.raises(ConfigError, match="a creep fit needs one ramp then one hold"):
         parse_scene(data)
-    tense = elastic_dict(480.0, {"data": "d.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0,
-                                                                                      "bounds": [50.0, 5000.0]}}})
+    tense = elastic_dict(
+        480.0, {"data": "d.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0, "bounds": [50.0, 5000.0]}}}
+    )
     tense["material"]["cortical_tension_N_per_m"] = 1e-4
     with pytest.raises(ConfigError, match="cortical_tension_N_per_m = 0.0001: the elastic fit reads one continuation"):
         parse_scene(tense)
@@ -167,8 +190,9 @@ def test_elastic_fit_recovers_E_within_1_percent(tmp_path, elastic_truth):
     continuation)."""
     section = {"data": "data.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0, "bounds": [100.0, 3000.0]}}}
     measured = noisy(elastic_truth * RP_UM, seed=1)
-    args = write_case(tmp_path, elastic_dict(300.0, section), "pressure_Pa,length_um", np.array(ELASTIC_PRESSURES),
-                      measured)
+    args = write_case(
+        tmp_path, elastic_dict(300.0, section), "pressure_Pa,length_um", np.array(ELASTIC_PRESSURES), measured
+    )
     scene, data, _ = fit._inputs(args)
     model = fit.ElasticModel(scene, data, fit.Solves(scene, MPI.COMM_SELF), [100.0, 3000.0])
     interpolated = model.lengths({"youngs_modulus_Pa": ELASTIC_TRUE_E})
@@ -214,8 +238,13 @@ def test_creep_fit_recovers_E_beta_lambda(tmp_path):
     states = solve(creep_dict(CREEP_TRUE) | {"output": {"fields": False, "times_s": [float(t) for t in CREEP_TIMES]}})
     lengths = {round(s.time, 9): s.length for s in states if s.requested}
     truth = np.array([lengths[round(t, 9)] for t in CREEP_TIMES]) * RP_UM
-    args = write_case(tmp_path, creep_dict({}, {"data": "data.csv", "parameters": CREEP_FIT}), "time_s,length_um",
-                      CREEP_TIMES, noisy(truth, seed=2))
+    args = write_case(
+        tmp_path,
+        creep_dict({}, {"data": "data.csv", "parameters": CREEP_FIT}),
+        "time_s,length_um",
+        CREEP_TIMES,
+        noisy(truth, seed=2),
+    )
     assert fit.main(args) == fit.EXIT_OK
     result = json.loads((tmp_path / "out" / "fit.json").read_text())
     values = {n: p["value"] for n, p in result["parameters"].items()}
@@ -237,13 +266,32 @@ def test_elastic_fit_on_two_ranks_gives_the_serial_result(tmp_path, elastic_trut
 
     mpirun = mpirun_or_skip()
     section = {"data": "data.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0, "bounds": [100.0, 3000.0]}}}
-    args = write_case(tmp_path, elastic_dict(300.0, section), "pressure_Pa,length_um", np.array(ELASTIC_PRESSURES),
-                      noisy(elastic_truth * RP_UM, seed=2))
+    args = write_case(
+        tmp_path,
+        elastic_dict(300.0, section),
+        "pressure_Pa,length_um",
+        np.array(ELASTIC_PRESSURES),
+        noisy(elastic_truth * RP_UM, seed=2),
+    )
     values = []
     for launcher, out in (([mpirun, "-n", "2"], "np2"), ([], "np1")):
-        done = subprocess.run([*launcher, sys.executable, "-m", "aspiration", "-q", "fit", str(args.config),
-                               "--out", str(tmp_path / out)], capture_output=True, text=True, timeout=600,
-                              env=dict(os.environ, OMP_NUM_THREADS="1"))
+        done = subprocess.run(
+            [
+                *launcher,
+                sys.executable,
+                "-m",
+                "aspiration",
+                "-q",
+                "fit",
+                str(args.config),
+                "--out",
+                str(tmp_path / out),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            env=dict(os.environ, OMP_NUM_THREADS="1"),
+        )
         assert done.returncode == 0, done.stderr
         values.append(json.loads((tmp_path / out / "fit.json").read_text())["parameters"]["youngs_modulus_Pa"])
     assert values[0]["value"] == pytest.approx(values[1]["value"], rel=1e-6)

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import math
 
+import dolfinx_solver  # noqa: F401
+
+import dolfinx
 import numpy as np
 import pytest
 import ufl
-from mpi4py import MPI
-
-import dolfinx_solver  # noqa: F401
-import dolfinx
 from dolfinx import fem
+from mpi4py import MPI
 
 from aspiration.problem import pipette_profile
 from forms.contact import smooth_ramp, smooth_ramp_integral
@@ -105,7 +105,6 @@ def test_superellipse_rounding_has_no_curvature_jump(junction):
 @pytest.mark.parametrize("exponent", [2.0, 3.0, 4.0])
 def test_rounding_matches_the_circular_fillet_at_its_apex(exponent):
     wall = PipetteWall(RO, RF, RF, exponent)
-    (cr, cz), s = wall.mouth.centre, wall.mouth.size
     apex_circle = (1 + RF - RF / math.sqrt(2), RF - RF / math.sqrt(2))
     assert gap(*apex_circle, wall) == pytest.approx(0.0, abs=1e-12)
     deviation = wall.distance(PipetteWall(RO, RF, RF, 2.0).mouth.points(400)).max()

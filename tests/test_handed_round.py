@@ -14,6 +14,7 @@ import matplotlib.text
 import numpy as np
 import pytest
 import yaml
+from conftest import scene_dict
 from matplotlib.figure import Figure
 
 import aspiration.plots as plots
@@ -26,11 +27,15 @@ from aspiration.half_space import (
     sato_length_over_Rp,
     standard_linear_solid,
 )
-from conftest import scene_dict
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8}
-VISCOELASTIC = {"model": "viscoelastic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, "beta": 1.0,
-                "relaxation_time_s": 2.0}
+VISCOELASTIC = {
+    "model": "viscoelastic",
+    "youngs_modulus_Pa": 480.0,
+    "poissons_ratio": 0.4,
+    "beta": 1.0,
+    "relaxation_time_s": 2.0,
+}
 PROTOCOL = {"tare_pressure_Pa": 10.0, "protocol": [{"ramp_to_Pa": 100.0, "over_s": 0.5}, {"hold_s": 3.0}]}
 
 
@@ -51,8 +56,13 @@ def creep(tmp_path_factory):
 @pytest.fixture(scope="module")
 def stopped(tmp_path_factory):
     """The same creep, stopped by the state limit partway up the ramp: a run cut short."""
-    code, out = _run(tmp_path_factory.mktemp("stopped"), "stopped", material=VISCOELASTIC, loading=PROTOCOL,
-                     solver={"stepping": {"max_states": 10}})
+    code, out = _run(
+        tmp_path_factory.mktemp("stopped"),
+        "stopped",
+        material=VISCOELASTIC,
+        loading=PROTOCOL,
+        solver={"stepping": {"max_states": 10}},
+    )
     assert code == EXIT_FAILED
     return out
 
@@ -74,6 +84,7 @@ def _texts(figure: Figure) -> list[str]:
 
 
 # -- length.png ---------------------------------------------------------------------------------
+
 
 def test_length_plot_marks_the_requested_states_on_a_thin_line(creep, monkeypatch):
     figures = _figures_drawn(monkeypatch)
@@ -100,18 +111,27 @@ def test_sato_history_is_S1_for_a_step_and_recovers_after_a_release():
     t = np.array([0.5, 10.0, 100.0])
     step = sato_history_length_over_Rp(t, [0.0, 0.0], [10.0, 372.0], **AVERAGE_CELL)
     assert step == pytest.approx(sato_length_over_Rp(t, 362.0, **AVERAGE_CELL), rel=1e-12)
-    released = sato_history_length_over_Rp([2000.0], [0.0, 0.5, 180.5, 181.0], [10.0, 372.0, 372.0, 10.0],
-                                           **AVERAGE_CELL)
+    released = sato_history_length_over_Rp(
+        [2000.0], [0.0, 0.5, 180.5, 181.0], [10.0, 372.0, 372.0, 10.0], **AVERAGE_CELL
+    )
     assert abs(released[0]) < 1e-9
     assert standard_linear_solid(360.0, 160.0 / 240.0, 33.0 * 240.0 / 400.0) == pytest.approx(AVERAGE_CELL)
 
 
 def test_biphasic_time_axis_shows_the_drainage_with_both_limits(tmp_path, monkeypatch):
-    material = {"model": "biphasic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4,
-                "permeability_m4_per_Ns": 7.7e-15}
-    code, out = _run(tmp_path, "biphasic", material=material, output__fields=False,
-                     loading={"tare_pressure_Pa": 10.0, "protocol": [{"ramp_to_Pa": 100.0, "over_s": 0.2},
-                                                                      {"hold_s": 10.0}]})
+    material = {
+        "model": "biphasic",
+        "youngs_modulus_Pa": 480.0,
+        "poissons_ratio": 0.4,
+        "permeability_m4_per_Ns": 7.7e-15,
+    }
+    code, out = _run(
+        tmp_path,
+        "biphasic",
+        material=material,
+        output__fields=False,
+        loading={"tare_pressure_Pa": 10.0, "protocol": [{"ramp_to_Pa": 100.0, "over_s": 0.2}, {"hold_s": 10.0}]},
+    )
     assert code == EXIT_OK
     figures = _figures_drawn(monkeypatch)
     plots.plot_length(out)
@@ -124,6 +144,7 @@ def test_biphasic_time_axis_shows_the_drainage_with_both_limits(tmp_path, monkey
 
 
 # -- shapes.png ---------------------------------------------------------------------------------
+
 
 def test_colour_range_is_the_whole_range_and_stated_unless_clip(creep, monkeypatch):
     figures = _figures_drawn(monkeypatch)
@@ -158,14 +179,21 @@ def test_every_figure_writes_micrometres_one_way(creep, tmp_path, monkeypatch):
 
 # -- ParaView: fields.pvd -----------------------------------------------------------------------
 
+
 def test_pvd_is_one_dataset_with_every_array_at_every_time(creep):
     import pyvista
 
     summary = json.loads((creep / "summary.json").read_text())
     reader = pyvista.PVDReader(str(creep / "fields.pvd"))
     assert reader.time_values == pytest.approx(summary["field_times"]) and len(reader.time_values) == 3
-    arrays = {"displacement_um", "pressure_Pa", "contact_pressure_Pa", "cauchy_stress_Pa", "elastic_stress_Pa",
-              "maxwell_stress_Pa"}
+    arrays = {
+        "displacement_um",
+        "pressure_Pa",
+        "contact_pressure_Pa",
+        "cauchy_stress_Pa",
+        "elastic_stress_Pa",
+        "maxwell_stress_Pa",
+    }
     rows = [r for r in csv.DictReader((creep / "aspiration.csv").open()) if r["requested"] == "1"]
     tips = []
     for t in reader.time_values:
@@ -182,6 +210,7 @@ def test_pvd_is_one_dataset_with_every_array_at_every_time(creep):
 
 
 # -- a run cut short ----------------------------------------------------------------------------
+
 
 def test_a_run_cut_short_writes_its_last_state_and_says_so(stopped, monkeypatch):
     import pyvista

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import EXAMPLES, scene_dict
 
 from aspiration.cli import EXIT_BAD_INPUT, main
-from conftest import EXAMPLES, scene_dict
 
 HOSTILE = Path(__file__).resolve().parent / "data" / "hostile"
 COMMANDS = (["check"], ["run"], ["sweep"], ["sweep", "--check"], ["fit"])
@@ -80,8 +80,12 @@ def test_corpus_file_is_one_line_and_exit_2_fast(name, command):
 @pytest.mark.parametrize("command", COMMANDS, ids=" ".join)
 def test_alias_bomb_fails_fast(command):
     """In a process of its own, so that an expansion is a timeout here rather than a hang."""
-    proc = subprocess.run([sys.executable, "-m", "aspiration", *command, str(HOSTILE / "alias_bomb.yaml")],
-                          capture_output=True, text=True, timeout=30)
+    proc = subprocess.run(
+        [sys.executable, "-m", "aspiration", *command, str(HOSTILE / "alias_bomb.yaml")],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert_one_error_line(proc.returncode, proc.stdout, proc.stderr, CORPUS["alias_bomb.yaml"])
 
 
@@ -149,6 +153,7 @@ def test_fit_data_that_is_no_readable_file_is_one_line(tmp_path):
 
 # -- output directories that cannot be used -------------------------------------------------------
 
+
 def _unwritable_parent(tmp_path: Path) -> Path:
     """A directory nothing can be created in: mode 500, or for root a sysfs directory."""
     parent = tmp_path / "read-only"
@@ -166,8 +171,16 @@ def _unwritable_parent(tmp_path: Path) -> Path:
 @pytest.fixture
 def coarse_scene(tmp_path) -> Path:
     path = tmp_path / "scene.yaml"
-    path.write_text(yaml.safe_dump(scene_dict(mesh__mouth_size_over_Rp=0.1, mesh__bulk_size_over_Rp=0.8,
-                                              output__fields=False, loading__pressures_Pa=[60.0])))
+    path.write_text(
+        yaml.safe_dump(
+            scene_dict(
+                mesh__mouth_size_over_Rp=0.1,
+                mesh__bulk_size_over_Rp=0.8,
+                output__fields=False,
+                loading__pressures_Pa=[60.0],
+            )
+        )
+    )
     return path
 
 
@@ -207,11 +220,17 @@ def _bad_results(tmp_path: Path) -> dict[str, tuple[dict[str, bytes | None], str
         "csv with a short row": ({"aspiration.csv": text(HEADER + "0,,10\n")}, "not an aspiration.csv"),
         "csv is a directory": ({"aspiration.csv": None}, "is a directory"),
         "summary not JSON": ({"aspiration.csv": text(HEADER + GOOD_ROW), "summary.json": text("{")}, "not JSON"),
-        "summary a list": ({"aspiration.csv": text(HEADER + GOOD_ROW), "summary.json": text("[1]")},
-                           "not a summary.json"),
-        "summary with bad inputs": ({"aspiration.csv": text(HEADER + GOOD_ROW),
-                                     "summary.json": text('{"inputs": {"cell": 3}, "scales": {"Rp_um": 2.5}}')},
-                                    "inputs are not a valid scene"),
+        "summary a list": (
+            {"aspiration.csv": text(HEADER + GOOD_ROW), "summary.json": text("[1]")},
+            "not a summary.json",
+        ),
+        "summary with bad inputs": (
+            {
+                "aspiration.csv": text(HEADER + GOOD_ROW),
+                "summary.json": text('{"inputs": {"cell": 3}, "scales": {"Rp_um": 2.5}}'),
+            },
+            "inputs are not a valid scene",
+        ),
     }
 
 
@@ -232,8 +251,32 @@ def test_a_results_directory_plot_cannot_read_is_one_line(tmp_path):
 
 # -- generated garbage ----------------------------------------------------------------------------
 
-YAML_PIECES = [b"{", b"}", b"[", b"]", b": ", b"- ", b"&a ", b"*a", b"!!binary ", b"!!int ", b"\n  ", b"? ",
-               b"'", b'"', b"#", b",", b"null", b"~", b"1e400", b".nan", b"[1, 2]", b"{}", b"\t", b"%YAML 1.1\n"]
+YAML_PIECES = [
+    b"{",
+    b"}",
+    b"[",
+    b"]",
+    b": ",
+    b"- ",
+    b"&a ",
+    b"*a",
+    b"!!binary ",
+    b"!!int ",
+    b"\n  ",
+    b"? ",
+    b"'",
+    b'"',
+    b"#",
+    b",",
+    b"null",
+    b"~",
+    b"1e400",
+    b".nan",
+    b"[1, 2]",
+    b"{}",
+    b"\t",
+    b"%YAML 1.1\n",
+]
 EXAMPLE_FILES = ("elastic.yaml", "creep.yaml", "biphasic.yaml", "sweep.yaml", "fit-elastic.yaml", "fit-creep.yaml")
 
 
@@ -248,19 +291,19 @@ def _mutated(rng: np.random.Generator, text: bytes) -> bytes:
         elif kind == 1:
             data[i:i] = YAML_PIECES[rng.integers(0, len(YAML_PIECES))]
         elif kind == 2:
-            del data[i:i + int(rng.integers(1, 20))]
+            del data[i : i + int(rng.integers(1, 20))]
         elif kind == 3:
             del data[i:]
         else:
             j = int(rng.integers(0, len(data) + 1))
-            data[i:i] = data[j:j + int(rng.integers(1, 40))]
+            data[i:i] = data[j : j + int(rng.integers(1, 40))]
     return bytes(data)
 
 
 def _assert_handled(argv: list[str], what: str) -> None:
     try:
         code, _, err, _ = run_cli(argv)
-    except BaseException as exc:  # noqa: BLE001 - the point is that nothing escapes
+    except BaseException as exc:
         pytest.fail(f"{what}: {' '.join(argv[:-1])} raised {type(exc).__name__}: {exc}")
     assert code in (0, EXIT_BAD_INPUT), f"{what}: exit {code}: {err}"
     assert all(line.startswith("aspirate: error: ") for line in err.splitlines()), f"{what}: {err}"

@@ -12,26 +12,35 @@ from __future__ import annotations
 import copy
 import hashlib
 
+import dolfinx.fem as fem
 import pytest
 import yaml
+from conftest import EXAMPLES
 from mpi4py import MPI
 
-import dolfinx.fem as fem
 from aspiration.config import parse_scene
 from aspiration.equilibrium import Equilibrium
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
-from conftest import EXAMPLES
 
 
 def compiled_modules(scene) -> list[str]:
     """The compiled module of every form and expression the equilibrium solver assembles."""
     problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
     eq = Equilibrium(problem, scene)
-    forms = [eq.loading.residual_form, eq.loading.jacobian_form, eq.seating.residual_form,
-             eq.seating.jacobian_form, *eq.volume._forms]
-    expressions = [eq.contact.pressure_expression, eq.contact._expression, eq.folds._expression,
-                   eq.stretch.field.expression]
+    forms = [
+        eq.loading.residual_form,
+        eq.loading.jacobian_form,
+        eq.seating.residual_form,
+        eq.seating.jacobian_form,
+        *eq.volume._forms,
+    ]
+    expressions = [
+        eq.contact.pressure_expression,
+        eq.contact._expression,
+        eq.folds._expression,
+        eq.stretch.field.expression,
+    ]
     return [hashlib.sha1(str(f.code).encode()).hexdigest() for f in [*forms, *expressions]]
 
 

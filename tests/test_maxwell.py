@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import math
 
+import dolfinx_solver  # noqa: F401
+
+import dolfinx
 import numpy as np
 import pytest
-from mpi4py import MPI
-
-import dolfinx_solver  # noqa: F401
-import dolfinx
 from dolfinx import fem
+from mpi4py import MPI
 
 from forms.maxwell import MaxwellMode
 

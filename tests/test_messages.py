@@ -10,11 +10,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import yaml
+from conftest import EXAMPLES, scene_dict
 
 from aspiration import fit
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from aspiration.config import load_scene
-from conftest import EXAMPLES, scene_dict
 
 
 def test_check_on_a_sweep_file_says_it_is_one(capsys):
@@ -31,8 +31,15 @@ def test_sweep_on_a_scene_file_says_it_is_one(capsys):
 
 def _fit_result(E: float, converged: bool = True, lowest_E: float | None = None) -> fit.FitResult:
     scene = load_scene(EXAMPLES / "fit-elastic.yaml")
-    outcome = fit.Pass({"youngs_modulus_Pa": E}, {"youngs_modulus_Pa": 3.0}, np.zeros(3), np.ones((3, 1)), 5,
-                       converged, "`xtol` termination condition is satisfied." if converged else "too many evaluations")
+    outcome = fit.Pass(
+        {"youngs_modulus_Pa": E},
+        {"youngs_modulus_Pa": 3.0},
+        np.zeros(3),
+        np.ones((3, 1)),
+        5,
+        converged,
+        "`xtol` termination condition is satisfied." if converged else "too many evaluations",
+    )
     model = SimpleNamespace(lowest_E=lowest_E, s_range=(2e-3, 1.42)) if lowest_E else SimpleNamespace()
     return fit.FitResult(scene, None, outcome, model, {}, 1, 2, 1.0, 1.0)
 
@@ -80,9 +87,17 @@ def test_elastic_fit_messages_use_one_unit_and_name_the_models_range(tmp_path, c
 def tight_penetration(tmp_path):
     """A coarse scene whose penetration tolerance no state meets: the solver warns."""
     path = tmp_path / "scene.yaml"
-    path.write_text(yaml.safe_dump(scene_dict(mesh__mouth_size_over_Rp=0.1, mesh__bulk_size_over_Rp=0.8,
-                                              output__fields=False, loading__pressures_Pa=[60.0],
-                                              solver={"contact": {"max_penetration_over_Rp": 1e-5}})))
+    path.write_text(
+        yaml.safe_dump(
+            scene_dict(
+                mesh__mouth_size_over_Rp=0.1,
+                mesh__bulk_size_over_Rp=0.8,
+                output__fields=False,
+                loading__pressures_Pa=[60.0],
+                solver={"contact": {"max_penetration_over_Rp": 1e-5}},
+            )
+        )
+    )
     return path
 
 

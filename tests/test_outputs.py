@@ -13,16 +13,20 @@ import time
 import numpy as np
 import pytest
 import yaml
+from conftest import EXAMPLES, scene_dict
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, main
 from aspiration.config import parse_scene
 from aspiration.geometry import pipette_wall
 from aspiration.outline import pipette_outline
 from aspiration.plots import _pipette_wall_um
-from conftest import EXAMPLES, scene_dict
 
-COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "output__fields": False,
-          "loading__pressures_Pa": [60.0]}
+COARSE = {
+    "mesh__mouth_size_over_Rp": 0.1,
+    "mesh__bulk_size_over_Rp": 0.8,
+    "output__fields": False,
+    "loading__pressures_Pa": [60.0],
+}
 
 
 def test_existing_results_are_not_overwritten_without_force(tmp_path, capsys):
@@ -39,8 +43,11 @@ def test_existing_results_are_not_overwritten_without_force(tmp_path, capsys):
 
 def test_sigterm_stops_the_run_and_keeps_the_finished_states(tmp_path):
     out = tmp_path / "creep"
-    proc = subprocess.Popen([sys.executable, "-m", "aspiration", "-q", "run", str(EXAMPLES / "creep.yaml"),
-                             "--out", str(out)], stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "aspiration", "-q", "run", str(EXAMPLES / "creep.yaml"), "--out", str(out)],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     csv_path = out / "aspiration.csv"
     deadline = time.time() + 120
     while time.time() < deadline and (not csv_path.exists() or len(csv_path.read_text().splitlines()) < 6):
@@ -61,8 +68,10 @@ def test_a_killed_run_still_opens_in_paraview_with_every_state_it_wrote(tmp_path
     import pyvista
 
     out = tmp_path / "creep"
-    proc = subprocess.Popen([sys.executable, "-m", "aspiration", "-q", "run", str(EXAMPLES / "creep.yaml"),
-                             "--out", str(out)], stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "aspiration", "-q", "run", str(EXAMPLES / "creep.yaml"), "--out", str(out)],
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 120
     while time.time() < deadline and len(list(out.glob("fields*.pvtu"))) < 3:
         time.sleep(0.2)

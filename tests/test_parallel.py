@@ -7,32 +7,29 @@ import os
 import subprocess
 import sys
 
+import dolfinx_solver  # noqa: F401
+
 import numpy as np
 import pytest
 import ufl
 import yaml
+from conftest import mpirun_or_skip, scene_dict
+from dolfinx import fem
 from mpi4py import MPI
 
-import dolfinx_solver  # noqa: F401
-from dolfinx import fem
-
+from aspiration.api import solve
 from aspiration.config import parse_scene
-from aspiration.driver import AspirationRun, Equilibrium
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
 from aspiration.quantities import TipDisplacement
-from conftest import mpirun_or_skip, scene_dict
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "loading__pressures_Pa": [60.0, 120.0]}
 
 
 def _solve(comm: MPI.Comm) -> list[float]:
-    scene = parse_scene(scene_dict(**COARSE))
-    problem = build_problem(scene, build_geometry(scene, comm))
-    run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
-    run.seat()
-    run.load()
-    return [s.length for s in run.states if s.requested]
+    solution = solve(parse_scene(scene_dict(**COARSE)), comm)
+    assert solution.completed, solution.message
+    return [s.length for s in solution.requested]
 
 
 @pytest.mark.mpi
@@ -72,10 +69,19 @@ def test_mpirun_cli_matches_serial_cli(tmp_path):
 
 
 PROTOCOL_MATERIALS = {
-    "viscoelastic": {"model": "viscoelastic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, "beta": 1.0,
-                     "relaxation_time_s": 2.0},
-    "biphasic": {"model": "biphasic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4,
-                 "permeability_m4_per_Ns": 7.7e-15},
+    "viscoelastic": {
+        "model": "viscoelastic",
+        "youngs_modulus_Pa": 480.0,
+        "poissons_ratio": 0.4,
+        "beta": 1.0,
+        "relaxation_time_s": 2.0,
+    },
+    "biphasic": {
+        "model": "biphasic",
+        "youngs_modulus_Pa": 480.0,
+        "poissons_ratio": 0.4,
+        "permeability_m4_per_Ns": 7.7e-15,
+    },
 }
 
 
@@ -83,16 +89,14 @@ PROTOCOL_MATERIALS = {
 @pytest.mark.parametrize("model", PROTOCOL_MATERIALS)
 def test_creep_is_the_same_on_any_number_of_ranks(model):
     protocol = [{"ramp_to_Pa": 100.0, "over_s": 0.5}, {"hold_s": 4.0}]
-    data = scene_dict(**{**COARSE, "loading__pressures_Pa": None}, material=PROTOCOL_MATERIALS[model],
-                      loading__protocol=protocol)
+    data = scene_dict(
+        **{**COARSE, "loading__pressures_Pa": None}, material=PROTOCOL_MATERIALS[model], loading__protocol=protocol
+    )
 
     def creep(comm):
-        scene = parse_scene(data)
-        problem = build_problem(scene, build_geometry(scene, comm))
-        run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
-        run.seat()
-        run.load()
-        return [(s.time, s.length, s.volume_change, s.fluid_expelled or 0.0) for s in run.states]
+        solution = solve(data, comm)
+        assert solution.completed, solution.message
+        return [(s.time, s.length, s.volume_change, s.fluid_expelled or 0.0) for s in solution.states]
 
     parallel, serial = creep(MPI.COMM_WORLD), creep(MPI.COMM_SELF)
     assert len(parallel) == len(serial)

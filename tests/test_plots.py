@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import scene_dict
 from PIL import Image
 
 from aspiration.cli import EXIT_BAD_INPUT, main
 from aspiration.config import parse_scene
 from aspiration.run import run_scene
-from conftest import scene_dict
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "output__fields": False}
 

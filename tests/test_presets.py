@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import pytest
+from conftest import scene_dict
 
 from aspiration.config import ConfigError, parse_scene
 from aspiration.presets import PRESETS
-from conftest import scene_dict
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
@@ -22,8 +22,12 @@ def test_preset_sets_the_mesh_and_the_time_tolerances(name):
 
 
 def test_keys_the_scene_sets_win_over_the_preset():
-    scene = parse_scene(scene_dict(solver={"accuracy": "reference", "time_stepping": {"volume_tolerance": 1e-4}},
-                                   mesh={"mouth_size_over_Rp": 0.04}))
+    scene = parse_scene(
+        scene_dict(
+            solver={"accuracy": "reference", "time_stepping": {"volume_tolerance": 1e-4}},
+            mesh={"mouth_size_over_Rp": 0.04},
+        )
+    )
     assert scene.mesh.mouth_size_over_Rp == 0.04
     assert scene.mesh.bulk_size_over_Rp == PRESETS["reference"]["mesh"]["bulk_size_over_Rp"]  # not set: the preset's
     assert scene.solver.time_stepping.volume_tolerance == 1e-4

@@ -9,9 +9,9 @@ import json
 
 import pytest
 import yaml
+from conftest import scene_dict
 
 from aspiration.cli import EXIT_OK, main
-from conftest import scene_dict
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "output__fields": False}
 TARE, TOP = 10.0, 62.0  # 62 Pa in units of G (171.43 Pa) is not a float that comes back as 62 exactly
@@ -21,11 +21,29 @@ TARE, TOP = 10.0, 62.0  # 62 Pa in units of G (171.43 Pa) is not a float that co
 def creep_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("convention")
     config = folder / "scene.yaml"
-    config.write_text(yaml.safe_dump(scene_dict(
-        **COARSE, material={"model": "viscoelastic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, "beta": 1.0,
-                            "relaxation_time_s": 1.0},
-        loading={"tare_pressure_Pa": TARE, "protocol": [{"ramp_to_Pa": TOP, "over_s": 0.5}, {"hold_s": 1.0},
-                                                         {"ramp_to_Pa": TARE, "over_s": 0.5}, {"hold_s": 5.0}]})))
+    config.write_text(
+        yaml.safe_dump(
+            scene_dict(
+                **COARSE,
+                material={
+                    "model": "viscoelastic",
+                    "youngs_modulus_Pa": 480.0,
+                    "poissons_ratio": 0.4,
+                    "beta": 1.0,
+                    "relaxation_time_s": 1.0,
+                },
+                loading={
+                    "tare_pressure_Pa": TARE,
+                    "protocol": [
+                        {"ramp_to_Pa": TOP, "over_s": 0.5},
+                        {"hold_s": 1.0},
+                        {"ramp_to_Pa": TARE, "over_s": 0.5},
+                        {"hold_s": 5.0},
+                    ],
+                },
+            )
+        )
+    )
     assert main(["-q", "run", str(config), "--out", str(folder / "out")]) == EXIT_OK
     rows = list(csv.DictReader((folder / "out" / "aspiration.csv").open()))
     return rows, json.loads((folder / "out" / "summary.json").read_text())

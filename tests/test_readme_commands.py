@@ -16,11 +16,12 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from aspiration.cli import EXIT_OK, _parser
 from conftest import ROOT
 
+from aspiration.cli import EXIT_OK, _parser
+
 FENCED_SH = re.compile(r"^```sh\n(.*?)^```", re.M | re.S)
+FENCED_PYTHON = re.compile(r"^```python\n(.*?)^```", re.M | re.S)
 CHEAP_PRESSURES = [60.0, 120.0]
 CHEAP_HOLD_S = 2.0
 
@@ -42,7 +43,7 @@ def readme_commands() -> list[list[str]]:
 
 def aspirate_words(argv: list[str]) -> list[str]:
     """What follows the aspirate program (after mpirun and its options, if any)."""
-    return argv[[Path(w).name for w in argv].index("aspirate") + 1:]
+    return argv[[Path(w).name for w in argv].index("aspirate") + 1 :]
 
 
 def test_the_readme_has_the_commands_this_test_runs():
@@ -92,8 +93,17 @@ def checkout(tmp_path_factory) -> Path:
 def _cheap_argv(argv: list[str]) -> list[str]:
     """`aspirate table` builds its own scenes: the same command on a coarse mesh and two loads."""
     if "table" in argv:
-        return [*argv, "--set", "mesh.mouth_size_over_Rp=0.1", "--set", "mesh.bulk_size_over_Rp=0.8",
-                "--loads", "0.05", "0.1", "0.15"]
+        return [
+            *argv,
+            "--set",
+            "mesh.mouth_size_over_Rp=0.1",
+            "--set",
+            "mesh.bulk_size_over_Rp=0.8",
+            "--loads",
+            "0.05",
+            "0.1",
+            "0.15",
+        ]
     return argv
 
 
@@ -105,9 +115,45 @@ def test_every_readme_command_runs_as_written(checkout):
     for argv in readme_commands():
         done = subprocess.run(_cheap_argv(argv), cwd=checkout, env=env, capture_output=True, text=True, timeout=600)
         assert done.returncode == EXIT_OK, f"{shlex.join(argv)}: exit {done.returncode}\n{done.stderr[-2000:]}"
-    for name in ("elastic/length.png", "elastic/shapes.png", "creep/length.png", "creep/fields.xdmf",
-                 "elastic-np2/aspiration.csv", "fit-elastic/fit.json", "sweep/sweep.csv", "table/table.csv"):
+    for name in (
+        "elastic/length.png",
+        "elastic/shapes.png",
+        "creep/length.png",
+        "creep/fields.xdmf",
+        "elastic-np2/aspiration.csv",
+        "fit-elastic/fit.json",
+        "sweep/sweep.csv",
+        "table/table.csv",
+    ):
         assert (checkout / "results" / name).exists(), name
+
+
+def test_the_readme_python_api_example_runs_as_written(checkout):
+    blocks = FENCED_PYTHON.findall((ROOT / "README.md").read_text())
+    assert blocks and "aspiration.solve" in blocks[0]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    done = subprocess.run(
+        [str(ROOT / ".venv" / "bin" / "python"), "-c", blocks[0]],
+        cwd=checkout,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    printed = [line for line in done.stdout.splitlines() if " Pa   L = " in line]
+    assert len(printed) == len(CHEAP_PRESSURES), done.stdout
+    lengths = [float(line.split("L = ")[1].split()[0]) for line in printed]
+    assert 0 < lengths[0] < lengths[1]
+    script = subprocess.run(
+        [str(ROOT / ".venv" / "bin" / "python"), "examples/api.py"],
+        cwd=checkout,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert script.returncode == 0 and script.stdout.startswith("completed"), script.stderr[-2000:]
 
 
 def docs_commands() -> list[tuple[str, list[str]]]:

@@ -8,6 +8,7 @@ import itertools
 import re
 
 import pytest
+from conftest import ROOT, scene_dict
 
 from aspiration.config import parse_scene
 from aspiration.driver import Equilibrium
@@ -16,17 +17,26 @@ from aspiration.outputs import CSV_COLUMNS
 from aspiration.problem import build_problem
 from aspiration.run import output_fields
 from aspiration.scales import Scales
-from conftest import ROOT, scene_dict
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8}
 PROTOCOL = {"loading__pressures_Pa": None, "loading__protocol": [{"ramp_to_Pa": 60.0, "over_s": 0.5}]}
 # one scene per set of arrays: elastic, viscoelastic, biphasic with a viscoelastic skeleton
 MODELS = {
     "neo-hookean": {},
-    "viscoelastic": {"material__model": "viscoelastic", "material__beta": 1.0, "material__relaxation_time_s": 20.0,
-                     **PROTOCOL},
-    "biphasic": {"material__model": "biphasic", "material__solid": "viscoelastic", "material__beta": 1.0,
-                 "material__relaxation_time_s": 20.0, "material__permeability_m4_per_Ns": 7.7e-15, **PROTOCOL},
+    "viscoelastic": {
+        "material__model": "viscoelastic",
+        "material__beta": 1.0,
+        "material__relaxation_time_s": 20.0,
+        **PROTOCOL,
+    },
+    "biphasic": {
+        "material__model": "biphasic",
+        "material__solid": "viscoelastic",
+        "material__beta": 1.0,
+        "material__relaxation_time_s": 20.0,
+        "material__permeability_m4_per_Ns": 7.7e-15,
+        **PROTOCOL,
+    },
 }
 
 

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from conftest import ROOT
+
 from aspiration.config import Scene
 from aspiration.reference import BEGIN, END, reference
-from conftest import ROOT
 
 
 def test_readme_config_reference_is_up_to_date():
@@ -15,8 +16,13 @@ def test_readme_config_reference_is_up_to_date():
 
 def test_reference_lists_every_key_of_every_section():
     text = reference()
-    for name, field in Scene.model_fields.items():
+    for name in Scene.model_fields:
         assert f"`{name}" in text
-    for key in ("material.permeability_m4_per_Ns", "loading.protocol[].hold_s", "solver.darcy.lumen_pressure",
-                "solver.seating.spring_E_per_Rp", "output.times_s"):
+    for key in (
+        "material.permeability_m4_per_Ns",
+        "loading.protocol[].hold_s",
+        "solver.darcy.lumen_pressure",
+        "solver.seating.spring_E_per_Rp",
+        "output.times_s",
+    ):
         assert f"`{key}`" in text

@@ -7,6 +7,7 @@ import shutil
 
 import numpy as np
 import pytest
+from conftest import scene_dict
 from PIL import Image
 
 import aspiration.plots as plots
@@ -14,7 +15,6 @@ from aspiration.cli import EXIT_BAD_INPUT, main
 from aspiration.config import parse_scene
 from aspiration.plots import default_times, read_fields, read_results
 from aspiration.run import run_scene
-from conftest import scene_dict
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8}
 
@@ -37,7 +37,7 @@ def _gray(path) -> np.ndarray:
 def _thirds(image: np.ndarray) -> list[np.ndarray]:
     """The three panels, roughly: the colour bar takes the right tenth of the figure."""
     width = int(0.88 * image.shape[1]) // 3
-    return [image[:, k * width:(k + 1) * width] for k in range(3)]
+    return [image[:, k * width : (k + 1) * width] for k in range(3)]
 
 
 def test_shapes_png_is_drawn_and_follows_the_states(two_runs, capsys):
@@ -101,8 +101,16 @@ def test_other_fields_and_times_and_the_matplotlib_fallback(two_runs, monkeypatc
     assert main(["plot", str(directory), "--field", "contact_pressure_Pa"]) == 0
 
 
-@pytest.mark.parametrize("argv", [["--field", "strain_Pa"], ["--field", "cauchy_stress_Pa.xy"], ["--times", "7"],
-                                  ["--field", "fluid_pressure_Pa"], ["--times", "0", "9"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--field", "strain_Pa"],
+        ["--field", "cauchy_stress_Pa.xy"],
+        ["--times", "7"],
+        ["--field", "fluid_pressure_Pa"],
+        ["--times", "0", "9"],
+    ],
+)
 def test_a_field_or_time_not_in_the_file_is_one_line_and_writes_nothing(two_runs, tmp_path, capsys, argv):
     """Every argument is checked against the results before length.png or shapes.png is written."""
     directory = tmp_path / "results"
@@ -128,8 +136,16 @@ def test_no_fields_gives_length_png_and_a_notice(two_runs, tmp_path, capsys):
 
 
 def test_default_states():
-    protocol = {"loading": {"protocol": [{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 20.0},
-                                         {"ramp_to_Pa": 10.0, "over_s": 0.5}, {"hold_s": 10.0}]}}
+    protocol = {
+        "loading": {
+            "protocol": [
+                {"ramp_to_Pa": 372.0, "over_s": 0.5},
+                {"hold_s": 20.0},
+                {"ramp_to_Pa": 10.0, "over_s": 0.5},
+                {"hold_s": 10.0},
+            ]
+        }
+    }
     assert default_times([0.0, 0.5, 5.0, 20.5, 21.0, 31.0], protocol) == [0.0, 0.5, 20.5]
     assert default_times([0.0, 0.5, 5.0], protocol) == [0.0, 0.5, 5.0]  # stopped in the hold: its last
     equilibria = {"loading": {"pressures_Pa": [50, 100, 200, 362, 500]}}

@@ -10,26 +10,26 @@ of the circle, so the error must fall with refinement.
 
 from __future__ import annotations
 
+import dolfinx_solver  # noqa: F401
+
 import numpy as np
 import pytest
 import ufl
+from conftest import scene_dict
+from dolfinx import fem
 from mpi4py import MPI
+from petsc4py import PETSc
 from scipy.optimize import brentq
 
-import dolfinx_solver  # noqa: F401
-from dolfinx import fem
-from petsc4py import PETSc
-
 from aspiration.config import NewtonSettings, parse_scene
+from aspiration.free_sphere import free_sphere_stretch
 from aspiration.geometry import build_geometry
 from aspiration.newton import NewtonSolver
 from aspiration.problem import build_problem, taylor_hood_space
 from aspiration.scales import Scales
-from conftest import scene_dict
 from forms.equilibrium import mixed_solid_work
 from forms.kinematics import deformation_gradient
 from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
-from aspiration.free_sphere import free_sphere_stretch
 from forms.surface_tension import surface_energy
 from meshes import ShellTags, thick_shell
 
@@ -65,15 +65,15 @@ def stretch_error(volumetric: str, size: float, element: str) -> float:
     dx = ufl.Measure("dx", mesh, metadata={"quadrature_degree": 4})
     ds = ufl.Measure("ds", mesh, subdomain_data=tags, metadata={"quadrature_degree": 6})
     gamma = fem.Constant(mesh, PETSc.ScalarType(TENSION))
-    residual = (mixed_solid_work(material_of(volumetric), deformation_gradient(u, X), p, v, q, X) * dx
-                + ufl.derivative(surface_energy(gamma, u, X, N) * ds(int(ShellTags.OUTER)), w, ufl.TestFunction(W)))
+    residual = mixed_solid_work(material_of(volumetric), deformation_gradient(u, X), p, v, q, X) * dx + ufl.derivative(
+        surface_energy(gamma, u, X, N) * ds(int(ShellTags.OUTER)), w, ufl.TestFunction(W)
+    )
     bcs = []
     for tag, component in ((ShellTags.AXIS, 0), (ShellTags.EQUATOR, 1)):
         sub = W.sub(0).sub(component)
         dofs = fem.locate_dofs_topological(sub, 1, tags.find(int(tag)))
         bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, sub))
-    report = NewtonSolver(residual, w, bcs, prefix=f"tension_{volumetric}_{element}_{size}_",
-                          settings=SETTINGS).solve()
+    report = NewtonSolver(residual, w, bcs, prefix=f"tension_{volumetric}_{element}_{size}_", settings=SETTINGS).solve()
     assert report.converged, report
     l_exact = closed_form_stretch(volumetric)
     V, dofs = W.sub(0).collapse()
@@ -98,7 +98,8 @@ def test_seating_start_is_the_closed_form(volumetric):
     """aspiration.problem seats a tense cell from the free sphere's state (forms.surface_tension)."""
     b = material_of(volumetric).inverse_bulk_modulus
     assert free_sphere_stretch(VOLUMETRIC_ENERGIES[volumetric], b, TENSION, RC) == pytest.approx(
-        closed_form_stretch(volumetric), abs=1e-12)
+        closed_form_stretch(volumetric), abs=1e-12
+    )
     assert free_sphere_stretch(VOLUMETRIC_ENERGIES[volumetric], 0.0, TENSION, RC) == 1.0  # incompressible
     if volumetric == "quadratic":  # (S4)'s pressure is bounded by kappa: a strong tension crushes the sphere
         with pytest.raises(ValueError, match="crushes the sphere"):
@@ -115,25 +116,33 @@ def _surface_integrals(scene_changes: dict) -> tuple[str, str, int]:
     """The signatures of the loading and seating residuals, and how many surface integrals the first has."""
     scene = parse_scene(scene_dict(mesh__mouth_size_over_Rp=0.3, mesh__bulk_size_over_Rp=1.0, **scene_changes))
     problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
-    return (problem.residual.signature(), problem.seating_residual.signature(),
-            len(problem.residual.integrals_by_type("exterior_facet")))
+    return (
+        problem.residual.signature(),
+        problem.seating_residual.signature(),
+        len(problem.residual.integrals_by_type("exterior_facet")),
+    )
 
 
 def test_off_by_default_adds_nothing_to_the_forms():
     """The default (gamma = 0) builds the study's residual: the same signature as an explicit 0,
     whose surface integrals are suction and contact on the contact surface only; the tension
     adds its own (one per surface tag: contact and free surface) only when it is on."""
-    default, explicit_zero, on = (_surface_integrals(c) for c in (
-        {}, {"material__cortical_tension_N_per_m": 0.0}, {"material__cortical_tension_N_per_m": 1e-4}))
+    default, explicit_zero, on = (
+        _surface_integrals(c)
+        for c in ({}, {"material__cortical_tension_N_per_m": 0.0}, {"material__cortical_tension_N_per_m": 1e-4})
+    )
     assert default == explicit_zero
     assert default[2] == 2  # the study's model: contact and suction (cf. aspiration.problem)
     assert on[0] != default[0] and on[2] == default[2] + 2
 
 
-@pytest.mark.parametrize("model", [
-    {"model": "viscoelastic", "beta": 1.0, "relaxation_time_s": 10.0},
-    {"model": "biphasic", "permeability_m4_per_Ns": 1e-15},
-])
+@pytest.mark.parametrize(
+    "model",
+    [
+        {"model": "viscoelastic", "beta": 1.0, "relaxation_time_s": 10.0},
+        {"model": "biphasic", "permeability_m4_per_Ns": 1e-15},
+    ],
+)
 def test_tension_enters_every_material_model(model):
     protocol = {"loading__pressures_Pa": None, "loading__protocol": [{"ramp_to_Pa": 100.0, "over_s": 1.0}]}
     material = {"youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4, **model}
@@ -145,8 +154,9 @@ def test_tension_enters_every_material_model(model):
 def _aspirate(tmp_path, tension: float):
     from aspiration.run import run_scene
 
-    scene = parse_scene(scene_dict(material__cortical_tension_N_per_m=tension, loading__pressures_Pa=[100.0],
-                                   output__fields=False))
+    scene = parse_scene(
+        scene_dict(material__cortical_tension_N_per_m=tension, loading__pressures_Pa=[100.0], output__fields=False)
+    )
     result = run_scene(scene, tmp_path / f"gamma_{tension:g}")
     assert result.status == "completed", result.message
     return scene, result.states
@@ -159,6 +169,6 @@ def test_tense_cell_seats_shrunk_and_is_stiffer(tmp_path):
     scene, tense = _aspirate(tmp_path, 1e-4)
     _, plain = _aspirate(tmp_path, 0.0)
     b = 3 * (1 - 2 * scene.material.poissons_ratio) / 2.8  # G / kappa
-    l = free_sphere_stretch(VOLUMETRIC_ENERGIES["quadratic"], b, Scales.of(scene).tension(1e-4), 13.7 / 5.0)
-    assert 1 + tense[0].volume_change == pytest.approx(l**3, rel=2e-3)
+    stretch = free_sphere_stretch(VOLUMETRIC_ENERGIES["quadratic"], b, Scales.of(scene).tension(1e-4), 13.7 / 5.0)
+    assert 1 + tense[0].volume_change == pytest.approx(stretch**3, rel=2e-3)
     assert tense[-1].length < 0.9 * plain[-1].length

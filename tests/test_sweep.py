@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import EXAMPLES, ROOT, mpirun_or_skip
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from aspiration.config import ConfigError, load_scene
@@ -29,12 +30,19 @@ from aspiration.sweep import (
     requested_labels,
     scene_id,
 )
-from conftest import EXAMPLES, ROOT, mpirun_or_skip
 
 COARSE = {"mesh.mouth_size_over_Rp": 0.1, "mesh.bulk_size_over_Rp": 0.8, "loading.pressures_Pa": [60.0, 120.0]}
 GRID = {"material.poissons_ratio": [0.3, 0.5], "cell.diameter_um": [12.0, 16.0]}
-RESULTS = ("length_over_Rp_at_60Pa", "length_um_at_60Pa", "length_over_Rp_at_120Pa", "length_um_at_120Pa",
-           "final_pressure_Pa", "final_length_over_Rp", "final_length_um", "converged_states")
+RESULTS = (
+    "length_over_Rp_at_60Pa",
+    "length_um_at_60Pa",
+    "length_over_Rp_at_120Pa",
+    "length_um_at_120Pa",
+    "final_pressure_Pa",
+    "final_length_over_Rp",
+    "final_length_um",
+    "converged_states",
+)
 
 
 def write_sweep(folder: Path, **changes) -> Path:
@@ -64,18 +72,30 @@ def rows_of(out: Path) -> list[dict]:
 BAD_SWEEPS = {
     "typo": ({"gird": GRID, "grid": None}, "gird: unknown key (did you mean 'grid'?)"),
     "grid_and_scenes": ({"scenes": [{}]}, "give exactly one of grid"),
-    "grid_not_a_list": ({"grid": {"material.poissons_ratio": 0.3}},
-                        "grid.material.poissons_ratio = 0.3: must be a list of values"),
-    "bad_scene": ({"grid": {"material.poissons_ratio": [0.4, 0.7]}},
-                  "scene 2 (material.poissons_ratio=0.7): material.poissons_ratio = 0.7: must be <= 0.5"),
-    "scene_key_typo": ({"grid": None, "scenes": [{"mesh.elemnt": "triangle"}]},
-                       "mesh.elemnt: unknown key (did you mean 'element'?)"),
-    "value_as_section": ({"grid": None, "scenes": [{"cell.diameter_um.x": 3}]},
-                         "cell.diameter_um.x: cell.diameter_um is a value (13.7), not a section"),
-    "repeated_scene": ({"grid": None, "scenes": [{"cell.diameter_um": 12.0}, {"cell.diameter_um": 12.0}]},
-                       "scene 2 (cell.diameter_um=12): repeats scene 1"),
-    "bad_common": ({"common": {**COARSE, "material.youngs_modulus_Pa": -1}},
-                   "scenes 1, 2, 3, 4 (4 scenes): material.youngs_modulus_Pa = -1: must be > 0"),
+    "grid_not_a_list": (
+        {"grid": {"material.poissons_ratio": 0.3}},
+        "grid.material.poissons_ratio = 0.3: must be a list of values",
+    ),
+    "bad_scene": (
+        {"grid": {"material.poissons_ratio": [0.4, 0.7]}},
+        "scene 2 (material.poissons_ratio=0.7): material.poissons_ratio = 0.7: must be <= 0.5",
+    ),
+    "scene_key_typo": (
+        {"grid": None, "scenes": [{"mesh.elemnt": "triangle"}]},
+        "mesh.elemnt: unknown key (did you mean 'element'?)",
+    ),
+    "value_as_section": (
+        {"grid": None, "scenes": [{"cell.diameter_um.x": 3}]},
+        "cell.diameter_um.x: cell.diameter_um is a value (13.7), not a section",
+    ),
+    "repeated_scene": (
+        {"grid": None, "scenes": [{"cell.diameter_um": 12.0}, {"cell.diameter_um": 12.0}]},
+        "scene 2 (cell.diameter_um=12): repeats scene 1",
+    ),
+    "bad_common": (
+        {"common": {**COARSE, "material.youngs_modulus_Pa": -1}},
+        "scenes 1, 2, 3, 4 (4 scenes): material.youngs_modulus_Pa = -1: must be > 0",
+    ),
     "missing_base": ({"base": "nothing.yaml"}, "nothing.yaml: no such file"),
     "ranks": ({"ranks_per_scene": 0}, "ranks_per_scene = 0: must be >= 1"),
     "quantity": ({"quantities": ["length"]}, "quantities[0] = 'length': must be one of"),
@@ -131,6 +151,7 @@ def test_a_foreign_sweep_csv_is_refused_and_stale_rows_dropped(tmp_path):
 
 # -- solving ------------------------------------------------------------------------------------
 
+
 def sweep_command(path: Path, out: Path) -> list[str]:
     return [sys.executable, "-m", "aspiration", "sweep", str(path), "--out", str(out)]  # the aspirate CLI
 
@@ -145,12 +166,19 @@ def test_two_ranks_give_exactly_the_serial_results(tmp_path):
     # a cold JIT cache: the warm-up on rank 0 must compile for both groups, or they wait on
     # each other's compile locks (or time out)
     env = environment(XDG_CACHE_HOME=str(tmp_path / "cache"))
-    parallel = subprocess.run([str(mpirun), "-n", "2", *sweep_command(path, tmp_path / "np2")], env=env, cwd=ROOT,
-                              capture_output=True, text=True, timeout=300)
+    parallel = subprocess.run(
+        [str(mpirun), "-n", "2", *sweep_command(path, tmp_path / "np2")],
+        env=env,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert parallel.returncode == EXIT_OK, parallel.stderr
     compiled = sorted((tmp_path / "cache").rglob("*.so"))
-    serial = subprocess.run(sweep_command(path, tmp_path / "np1"), env=env, cwd=ROOT, capture_output=True,
-                            text=True, timeout=300)
+    serial = subprocess.run(
+        sweep_command(path, tmp_path / "np1"), env=env, cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert serial.returncode == EXIT_OK, serial.stderr
 
     assert "warmed the JIT cache for 1 form signature" in parallel.stderr
@@ -172,12 +200,19 @@ def test_a_scene_shared_by_two_ranks_gives_the_serial_results(tmp_path):
     """ranks_per_scene: 2 under mpirun -n 2: each scene distributed over both ranks."""
     mpirun = mpirun_or_skip()
     path = write_sweep(tmp_path, ranks_per_scene=2, grid={"material.poissons_ratio": [0.3, 0.5]})
-    shared = subprocess.run([mpirun, "-n", "2", *sweep_command(path, tmp_path / "np2")], env=environment(), cwd=ROOT,
-                            capture_output=True, text=True, timeout=300)
+    shared = subprocess.run(
+        [mpirun, "-n", "2", *sweep_command(path, tmp_path / "np2")],
+        env=environment(),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert shared.returncode == EXIT_OK, shared.stderr
     alone = write_sweep(tmp_path / "serial", grid={"material.poissons_ratio": [0.3, 0.5]})  # the same scenes
-    serial = subprocess.run(sweep_command(alone, tmp_path / "np1"), env=environment(), cwd=ROOT,
-                            capture_output=True, text=True, timeout=300)
+    serial = subprocess.run(
+        sweep_command(alone, tmp_path / "np1"), env=environment(), cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert serial.returncode == EXIT_OK, serial.stderr
     one = {r["scene_id"]: r for r in rows_of(tmp_path / "np1")}
     two = {r["scene_id"]: r for r in rows_of(tmp_path / "np2")}
@@ -190,8 +225,7 @@ def test_a_scene_shared_by_two_ranks_gives_the_serial_results(tmp_path):
 def test_killed_sweep_reruns_only_the_missing_scenes(tmp_path):
     path = write_sweep(tmp_path)
     out = tmp_path / "out"
-    first = subprocess.Popen(sweep_command(path, out), env=environment(), cwd=ROOT, stderr=subprocess.PIPE,
-                             text=True)
+    first = subprocess.Popen(sweep_command(path, out), env=environment(), cwd=ROOT, stderr=subprocess.PIPE, text=True)
     try:
         second_scene = wait_for_second_scene(out)
         first.send_signal(signal.SIGTERM)
@@ -204,16 +238,20 @@ def test_killed_sweep_reruns_only_the_missing_scenes(tmp_path):
     interrupted = json.loads((second_scene / "summary.json").read_text())["status"]
     assert interrupted == "interrupted" or second_scene.name.endswith(tuple(done))
 
-    again = subprocess.run(sweep_command(path, out), env=environment(), cwd=ROOT, capture_output=True, text=True,
-                           timeout=300)
+    again = subprocess.run(
+        sweep_command(path, out), env=environment(), cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert again.returncode == EXIT_OK, again.stderr
     assert f"{len(done)} already in" in again.stderr
     rows = rows_of(out)
     ids = [r["scene_id"] for r in rows]
     assert sorted(ids) == sorted(set(ids)) and len(ids) == 4  # each scene once
     assert ids[: len(done)] == done  # the first run's rows are kept as they were
-    ran_again = {line.split("]")[-1].split(":")[0].strip().rsplit("-", 1)[-1]
-                 for line in again.stderr.splitlines() if line.startswith("[group")}
+    ran_again = {
+        line.split("]")[-1].split(":")[0].strip().rsplit("-", 1)[-1]
+        for line in again.stderr.splitlines()
+        if line.startswith("[group")
+    }
     assert ran_again == set(ids) - set(done)
     assert all(r["status"] == "completed" for r in rows)
 
@@ -236,12 +274,20 @@ def test_viscoelastic_sweep_reports_the_jump_creep_and_lengths_in_time(tmp_path)
     """Protocol scenes: lengths at the segment ends and output.times_s, the jump and the creep
     time. A larger beta stiffens the instantaneous response (1 + beta) G, not the relaxed one."""
     protocol = [{"ramp_to_Pa": 100.0, "over_s": 0.5}, {"hold_s": 4.0}]
-    common = {**COARSE, "loading.pressures_Pa": None, "loading.protocol": protocol,
-              "material.relaxation_time_s": 2.0, "output.times_s": [2.0]}
+    common = {
+        **COARSE,
+        "loading.pressures_Pa": None,
+        "loading.protocol": protocol,
+        "material.relaxation_time_s": 2.0,
+        "output.times_s": [2.0],
+    }
     shutil.copy(EXAMPLES / "creep.yaml", tmp_path / "creep.yaml")
     path = tmp_path / "sweep.yaml"
-    path.write_text(yaml.safe_dump({"base": "creep.yaml", "common": common,
-                                    "scenes": [{"material.beta": 1.0}, {"material.beta": 2.0}]}))
+    path.write_text(
+        yaml.safe_dump(
+            {"base": "creep.yaml", "common": common, "scenes": [{"material.beta": 1.0}, {"material.beta": 2.0}]}
+        )
+    )
     assert main(parse_args(str(path), "--out", str(tmp_path / "out"))) == EXIT_OK
     soft, stiff = rows_of(tmp_path / "out")
     for row in (soft, stiff):
@@ -256,13 +302,15 @@ def test_a_sweep_with_failed_rows_exits_non_zero_on_every_run(tmp_path):
     (and --retry-failed is what reruns it)."""
     path = write_sweep(tmp_path, grid=None, scenes=[{}, {"solver.newton.max_iterations": 1}])  # cannot seat
     out = tmp_path / "out"
-    first = subprocess.run(sweep_command(path, out), env=environment(), cwd=ROOT, capture_output=True, text=True,
-                           timeout=300)
+    first = subprocess.run(
+        sweep_command(path, out), env=environment(), cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert first.returncode == EXIT_FAILED, first.stderr
     assert sorted(r["status"] for r in rows_of(out)) == ["completed", "failed"]
     assert (out / "sweep.png").stat().st_size > 10_000  # every scene's L/Rp against dp/E, the failed one too
-    again = subprocess.run(sweep_command(path, out), env=environment(), cwd=ROOT, capture_output=True, text=True,
-                           timeout=300)
+    again = subprocess.run(
+        sweep_command(path, out), env=environment(), cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert "2 already in" in again.stderr and "0 to run" in again.stderr
     assert again.returncode == EXIT_FAILED, again.stderr
     assert "did not complete" in again.stderr.splitlines()[-1] and "--retry-failed" in again.stderr

@@ -52,10 +52,16 @@ def test_fit_gives_the_line_and_the_curvature_of_a_parabola():
 
 def test_a_scene_that_stopped_early_gets_no_fit():
     """Its loads would span a narrower window, whose slope is not comparable."""
+
     def row(status, lengths):
         values = {f"length_over_Rp_at_{p}Pa": v for p, v in zip((48, 96, 144, 192), lengths)}
-        return {"scene_id": status, "material.poissons_ratio": "0.5", "cell.diameter_um": "10.0",
-                "status": status, **values}
+        return {
+            "scene_id": status,
+            "material.poissons_ratio": "0.5",
+            "cell.diameter_um": "10.0",
+            "status": status,
+            **values,
+        }
 
     rows = [row("completed", ["0.1", "0.2", "0.3", "0.4"]), row("failed", ["0.1", "0.2", "0.3", ""])]
     done, stopped = table_rows(rows, DEFAULT_BASE)
@@ -63,13 +69,19 @@ def test_a_scene_that_stopped_early_gets_no_fit():
     assert "slope" not in stopped and stopped["points"] == 3 and stopped["max_load_over_E"] == pytest.approx(0.3)
 
 
-@pytest.mark.parametrize("flags, expected", [
-    (["--loads", "0.1", "0.2"], "give at least 3 loads"),
-    (["--loads", "0.3", "0.2", "0.1"], "must be positive and increasing"),
-    (["--set", "mesh.refinement"], "write KEY=VALUE"),
-    # 0.01 E = 4.8 Pa is below the 10 Pa tare in every scene: one line for all of them
-    (["--loads", "0.01", "0.2", "0.3"], "(4 scenes): loading.pressures_Pa[0] = 4.8 is below loading.tare_pressure_Pa = 10"),
-])
+@pytest.mark.parametrize(
+    "flags, expected",
+    [
+        (["--loads", "0.1", "0.2"], "give at least 3 loads"),
+        (["--loads", "0.3", "0.2", "0.1"], "must be positive and increasing"),
+        (["--set", "mesh.refinement"], "write KEY=VALUE"),
+        # 0.01 E = 4.8 Pa is below the 10 Pa tare in every scene: one line for all of them
+        (
+            ["--loads", "0.01", "0.2", "0.3"],
+            "(4 scenes): loading.pressures_Pa[0] = 4.8 is below loading.tare_pressure_Pa = 10",
+        ),
+    ],
+)
 def test_bad_table_flags_give_one_line(flags, expected, tmp_path, capsys):
     args = parse_args("--nu", "0.4", "0.5", "--dc-over-dp", "2", "4", *flags, "--out", str(tmp_path / "t"))
     assert main(args) == EXIT_BAD_INPUT
@@ -82,8 +94,9 @@ def test_table_tends_to_theret_and_falls_with_nu_and_cell_size(tmp_path):
     """Loads 0.1-0.3 E, the window of the core verification: there the slope is close to the
     small-strain (S2) at large cells (docs/sweeps.md explains why 0.1-0.5 lands lower)."""
     out = tmp_path / "table"
-    args = parse_args("--nu", "0.4", "0.5", "--dc-over-dp", "2", "4", "8", "--loads", "0.1", "0.2", "0.3",
-                      *COARSE, "--out", str(out))
+    args = parse_args(
+        "--nu", "0.4", "0.5", "--dc-over-dp", "2", "4", "8", "--loads", "0.1", "0.2", "0.3", *COARSE, "--out", str(out)
+    )
     assert main(args) == EXIT_OK
     rows = list(csv.DictReader((out / TABLE_CSV).open()))
     assert len(rows) == 6 and all(r["status"] == "completed" and r["points"] == "3" for r in rows)

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import dolfinx_solver  # noqa: F401
+
 import numpy as np
 import pytest
 import ufl
-from mpi4py import MPI
-
-import dolfinx_solver  # noqa: F401
 from dolfinx import fem, la
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from aspiration.config import NewtonSettings
@@ -119,9 +119,8 @@ def build_sphere(element: str) -> Sphere:
 
     material = NeoHookean(1.0, 0.0)  # G = 1, 1/kappa = 0: incompressible (S5)
     pressure = fem.Constant(mesh, PETSc.ScalarType(0.0))
-    residual = (
-        mixed_solid_work(material, F, p, v, q, X) * dx
-        + follower_pressure_work(pressure, F, v, X, N) * ds(int(ShellTags.INNER))
+    residual = mixed_solid_work(material, F, p, v, q, X) * dx + follower_pressure_work(pressure, F, v, X, N) * ds(
+        int(ShellTags.INNER)
     )
 
     def facets(tag):
@@ -152,7 +151,12 @@ def build_sphere(element: str) -> Sphere:
     radial_dof = int(radial_map[0][hits[0]]) if hits.size else None  # one map per block
 
     return Sphere(
-        w, pressure, stretch, identity, radial_dof, lift,
+        w,
+        pressure,
+        stretch,
+        identity,
+        radial_dof,
+        lift,
         NewtonSolver(residual, w, symmetry, prefix=f"sphere_p_{element}_", settings=SETTINGS),
         NewtonSolver(residual, w, [*symmetry, inner], prefix=f"sphere_u_{element}_", settings=SETTINGS),
     )

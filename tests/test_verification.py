@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import scene_dict
 from mpi4py import MPI
 
 from aspiration.config import parse_scene
 from aspiration.run import run_scene
-from conftest import scene_dict
 
 E = 480.0
 
@@ -27,8 +27,13 @@ def test_theret_limit_large_incompressible_cell(tmp_path):
     """Dc/Dp = 8, nu = 0.5, tare 0.01 E: slope of L/Rp against dp/E over [0.1, 0.3] is
     3 Phi / (2 pi) = 0.955-1.003 for Phi = 2.0-2.1 (S2) within [0.90, 1.10]."""
     loads = np.array([0.05, 0.1, 0.15, 0.2, 0.25, 0.3])
-    L, _ = lengths(tmp_path, cell__diameter_um=40.0, material__poissons_ratio=0.5,
-                   loading__tare_pressure_Pa=0.01 * E, loading__pressures_Pa=list(loads * E))
+    L, _ = lengths(
+        tmp_path,
+        cell__diameter_um=40.0,
+        material__poissons_ratio=0.5,
+        loading__tare_pressure_Pa=0.01 * E,
+        loading__pressures_Pa=list(loads * E),
+    )
     fit = loads >= 0.1
     slope, intercept = np.polyfit(loads[fit], L[fit], 1)
     assert 0.90 <= slope <= 1.10
@@ -49,12 +54,13 @@ def _solved(pressures_Pa, **changes):
     from aspiration.driver import AspirationRun, Equilibrium
     from aspiration.geometry import build_geometry
     from aspiration.problem import build_problem
+    from aspiration.protocol import follow_loading
 
     scene = parse_scene(scene_dict(output__fields=False, loading__pressures_Pa=pressures_Pa, **changes))
     problem = build_problem(scene, build_geometry(scene))
     run = AspirationRun(scene, problem, Equilibrium(problem, scene), lambda state: None)
     run.seat()
-    run.load()
+    follow_loading(run)
     return run
 
 
@@ -121,8 +127,13 @@ def test_mesh_convergence_at_half_E(tmp_path):
     penalty's 1/h stiffness makes consistent, falls with every refinement."""
     values, penetrations = [], []
     for k, mouth in enumerate((0.07, 0.05, 0.035)):
-        L, result = lengths(tmp_path / str(k), mesh__element="triangle", mesh__mouth_size_over_Rp=mouth,
-                            mesh__bulk_size_over_Rp=10 * mouth, loading__pressures_Pa=[0.5 * E])
+        L, result = lengths(
+            tmp_path / str(k),
+            mesh__element="triangle",
+            mesh__mouth_size_over_Rp=mouth,
+            mesh__bulk_size_over_Rp=10 * mouth,
+            loading__pressures_Pa=[0.5 * E],
+        )
         values.append(L[-1])
         penetrations.append(max(s.penetration for s in result.states))
     assert max(values) - min(values) < 5e-4 * values[-1]

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import scene_dict
 
 from aspiration.config import parse_scene
 from aspiration.run import run_scene
-from conftest import scene_dict
 
 E, NU, TARE = 480.0, 0.4, 10.0
 # Below ~100 Pa the jump also reflects the tare seating, which the soft (relaxed) cell and the
@@ -17,9 +17,16 @@ COARSE = {"mesh__mouth_size_over_Rp": 0.07, "mesh__bulk_size_over_Rp": 0.7, "out
 
 
 def viscoelastic(beta, relaxation_s, protocol, **changes):
-    material = {"model": "viscoelastic", "youngs_modulus_Pa": E, "poissons_ratio": NU, "beta": beta,
-                "relaxation_time_s": relaxation_s}
-    return scene_dict(material=material, loading__pressures_Pa=None, loading__protocol=protocol, **{**COARSE, **changes})
+    material = {
+        "model": "viscoelastic",
+        "youngs_modulus_Pa": E,
+        "poissons_ratio": NU,
+        "beta": beta,
+        "relaxation_time_s": relaxation_s,
+    }
+    return scene_dict(
+        material=material, loading__pressures_Pa=None, loading__protocol=protocol, **{**COARSE, **changes}
+    )
 
 
 def run(tmp_path, data):
@@ -29,8 +36,11 @@ def run(tmp_path, data):
 
 
 def elastic_length(tmp_path, pressure_Pa, youngs=E, nu=NU):
-    data = scene_dict(material={"model": "neo-hookean", "youngs_modulus_Pa": youngs, "poissons_ratio": nu},
-                      loading__pressures_Pa=[pressure_Pa], **COARSE)
+    data = scene_dict(
+        material={"model": "neo-hookean", "youngs_modulus_Pa": youngs, "poissons_ratio": nu},
+        loading__pressures_Pa=[pressure_Pa],
+        **COARSE,
+    )
     return run(tmp_path, data).states[-1].length
 
 
@@ -59,8 +69,12 @@ def test_release_recovers_the_tare_shape(tmp_path):
     lambda (1 + beta) (a standard linear solid under load control): a hold of 10 of those brings
     it back within 1e-3 Rp."""
     lam, beta = 1.0, 1.0
-    protocol = [{"ramp_to_Pa": TARE + 200.0, "over_s": 0.5}, {"hold_s": 3.0}, {"ramp_to_Pa": TARE, "over_s": 0.5},
-                {"hold_s": 10 * lam * (1 + beta)}]
+    protocol = [
+        {"ramp_to_Pa": TARE + 200.0, "over_s": 0.5},
+        {"hold_s": 3.0},
+        {"ramp_to_Pa": TARE, "over_s": 0.5},
+        {"hold_s": 10 * lam * (1 + beta)},
+    ]
     result = run(tmp_path, viscoelastic(beta, lam, protocol))
     lengths = np.array([s.length for s in result.states])
     assert lengths.max() > 0.3
@@ -78,8 +92,14 @@ def test_time_integration_converges_at_second_order_on_the_scene(tmp_path):
     protocol = [{"ramp_to_Pa": TARE + 120.0, "over_s": 1.0}, {"hold_s": 4.0}]
     ends = []
     for dt in (0.5, 0.25, 0.125):
-        data = viscoelastic(1.0, 2.0, protocol, solver__time_stepping={"fixed_step_s": dt},
-                            mesh__element="quadrilateral", mesh__mouth_size_over_Rp=0.05)
+        data = viscoelastic(
+            1.0,
+            2.0,
+            protocol,
+            solver__time_stepping={"fixed_step_s": dt},
+            mesh__element="quadrilateral",
+            mesh__mouth_size_over_Rp=0.05,
+        )
         ends.append(run(tmp_path / str(dt), data).states[-1].length)
     coarse, medium, fine = ends
     order = np.log2(abs(coarse - medium) / abs(medium - fine))
@@ -90,7 +110,6 @@ def test_default_stepping_is_within_half_a_percent_of_refined(tmp_path):
     """examples/creep.yaml shortened to a 60 s hold: the default adaptive steps against steps
     refined by a 100x tighter stress tolerance, L(t) over the hold within 0.5%."""
     import yaml
-
     from conftest import EXAMPLES
 
     base = yaml.safe_load((EXAMPLES / "creep.yaml").read_text())

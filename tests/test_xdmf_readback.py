@@ -15,11 +15,11 @@ import xml.etree.ElementTree as ET
 import h5py
 import numpy as np
 import pytest
+from conftest import scene_dict
 
 from aspiration.config import parse_scene
-from aspiration.run import run_scene
-from conftest import scene_dict
 from aspiration.geometry import pipette_wall
+from aspiration.run import run_scene
 from meshes.cell import place_cell
 
 PRESSURES_PA = [60.0, 120.0]
@@ -36,8 +36,9 @@ FIELDS = {
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    scene = parse_scene(scene_dict(mesh__mouth_size_over_Rp=0.1, mesh__bulk_size_over_Rp=0.8,
-                                   loading__pressures_Pa=PRESSURES_PA))
+    scene = parse_scene(
+        scene_dict(mesh__mouth_size_over_Rp=0.1, mesh__bulk_size_over_Rp=0.8, loading__pressures_Pa=PRESSURES_PA)
+    )
     out = tmp_path_factory.mktemp("readback")
     result = run_scene(scene, out)
     assert result.status == "completed", result.message
@@ -60,7 +61,9 @@ def test_mesh_is_the_quadratic_cell_in_um(run):
     domain = _xdmf(out)
     (mesh,) = [g for g in domain.findall("Grid") if g.get("GridType") == "Uniform"]
     topology, geometry = mesh.find("Topology"), mesh.find("Geometry")
-    topology_type, nodes_per_cell = {"quadrilateral": ("Quadrilateral_9", 9), "triangle": ("Triangle_6", 6)}[scene.mesh.element]
+    topology_type, nodes_per_cell = {"quadrilateral": ("Quadrilateral_9", 9), "triangle": ("Triangle_6", 6)}[
+        scene.mesh.element
+    ]
     assert topology.get("TopologyType") == topology_type
     assert geometry.get("GeometryType") == "XY"  # (r, z): no third coordinate in the file
     with h5py.File(out / "fields.h5", "r") as h5:
@@ -101,8 +104,11 @@ def test_every_field_at_every_time_with_its_shape(run):
             assert [float(g.find("Time").get("Value")) for g in steps] == TIMES
             for step in steps:
                 (attribute,) = step.findall("Attribute")
-                assert (attribute.get("Name"), attribute.get("AttributeType"), attribute.get("Center")) == \
-                       (name, kind, "Node")
+                assert (attribute.get("Name"), attribute.get("AttributeType"), attribute.get("Center")) == (
+                    name,
+                    kind,
+                    "Node",
+                )
                 item = attribute.find("DataItem")
                 assert tuple(int(d) for d in item.get("Dimensions").split()) == (n_nodes, width)
                 file, path = _h5_path(item)
@@ -184,7 +190,7 @@ def test_pipette_outline_files(run):
     header = lines[4].split()
     assert header[0] == "POINTS" and header[2] == "double"
     n = int(header[1])
-    vtk_points = np.array([[float(v) for v in line.split()] for line in lines[5:5 + n]])
+    vtk_points = np.array([[float(v) for v in line.split()] for line in lines[5 : 5 + n]])
     assert vtk_points.shape == (n, 3) and np.all(vtk_points[:, 2] == 0.0)
     assert np.array_equal(vtk_points[:, :2], points[:-1])
     assert lines[5 + n].split() == ["LINES", "1", str(n + 2)]

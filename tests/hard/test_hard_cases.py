@@ -10,10 +10,10 @@ import json
 import numpy as np
 import pytest
 import yaml
+from conftest import EXAMPLES, scene_dict
 
 from aspiration.config import parse_scene
 from aspiration.run import run_scene
-from conftest import EXAMPLES, scene_dict
 
 E = 480.0
 ELASTIC = {"model": "neo-hookean", "youngs_modulus_Pa": E, "poissons_ratio": 0.4}
@@ -26,8 +26,10 @@ def dp(over_E: float) -> float:
 
 
 # L/Rp >= 3 on the default settings: examples/large-aspiration.yaml, pulled on to dp/E = 2.7
-LARGE_ASPIRATION = {**{k: v for k, v in yaml.safe_load((EXAMPLES / "large-aspiration.yaml").read_text()).items()
-                       if k != "output"}, "loading__pressures_Pa": [dp(1.0), dp(2.0), dp(2.7)]}
+LARGE_ASPIRATION = {
+    **{k: v for k, v in yaml.safe_load((EXAMPLES / "large-aspiration.yaml").read_text()).items() if k != "output"},
+    "loading__pressures_Pa": [dp(1.0), dp(2.0), dp(2.7)],
+}
 
 CASES = {
     # name: (scene changes, what a converged run must also satisfy)
@@ -36,21 +38,40 @@ CASES = {
     "nu = 0.5 exactly": dict(material={**ELASTIC, "poissons_ratio": 0.5}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
     "nu = 0.499": dict(material={**ELASTIC, "poissons_ratio": 0.499}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
     "Dc/Dp = 1.3": dict(material=ELASTIC, cell__diameter_um=6.5, loading__pressures_Pa=[dp(0.25), dp(0.5)]),
-    "sharp corner rf = 0.02 Rp": dict(material=ELASTIC, pipette__corner_radius_um=0.05,
-                                      loading__pressures_Pa=[dp(0.25), dp(0.5)]),
-    "k = 1e-20": dict(material={**BIPHASIC, "permeability_m4_per_Ns": 1e-20}, loading__pressures_Pa=None,
-                      loading__protocol=[{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 60.0}]),
-    "lambda = 0.01 s, 1 s steps": dict(material={**MAXWELL, "relaxation_time_s": 0.01}, loading__pressures_Pa=None,
-                                       loading__protocol=[{"ramp_to_Pa": 210.0, "over_s": 2.0}, {"hold_s": 10.0}],
-                                       solver__time_stepping={"fixed_step_s": 1.0}),
-    "pressure step, viscoelastic": dict(material={**MAXWELL, "relaxation_time_s": 20.0}, loading__pressures_Pa=None,
-                                        loading__protocol=[{"ramp_to_Pa": 372.0, "over_s": 0.0}, {"hold_s": 20.0}]),
-    "pressure step, biphasic": dict(material={**BIPHASIC, "permeability_m4_per_Ns": 7.7e-15},
-                                    loading__pressures_Pa=None,
-                                    loading__protocol=[{"ramp_to_Pa": 372.0, "over_s": 0.0}, {"hold_s": 5.0}]),
-    "release after a long hold": dict(material={**MAXWELL, "relaxation_time_s": 20.0}, loading__pressures_Pa=None,
-                                      loading__protocol=[{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 180.0},
-                                                         {"ramp_to_Pa": 10.0, "over_s": 0.5}, {"hold_s": 200.0}]),
+    "sharp corner rf = 0.02 Rp": dict(
+        material=ELASTIC, pipette__corner_radius_um=0.05, loading__pressures_Pa=[dp(0.25), dp(0.5)]
+    ),
+    "k = 1e-20": dict(
+        material={**BIPHASIC, "permeability_m4_per_Ns": 1e-20},
+        loading__pressures_Pa=None,
+        loading__protocol=[{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 60.0}],
+    ),
+    "lambda = 0.01 s, 1 s steps": dict(
+        material={**MAXWELL, "relaxation_time_s": 0.01},
+        loading__pressures_Pa=None,
+        loading__protocol=[{"ramp_to_Pa": 210.0, "over_s": 2.0}, {"hold_s": 10.0}],
+        solver__time_stepping={"fixed_step_s": 1.0},
+    ),
+    "pressure step, viscoelastic": dict(
+        material={**MAXWELL, "relaxation_time_s": 20.0},
+        loading__pressures_Pa=None,
+        loading__protocol=[{"ramp_to_Pa": 372.0, "over_s": 0.0}, {"hold_s": 20.0}],
+    ),
+    "pressure step, biphasic": dict(
+        material={**BIPHASIC, "permeability_m4_per_Ns": 7.7e-15},
+        loading__pressures_Pa=None,
+        loading__protocol=[{"ramp_to_Pa": 372.0, "over_s": 0.0}, {"hold_s": 5.0}],
+    ),
+    "release after a long hold": dict(
+        material={**MAXWELL, "relaxation_time_s": 20.0},
+        loading__pressures_Pa=None,
+        loading__protocol=[
+            {"ramp_to_Pa": 372.0, "over_s": 0.5},
+            {"hold_s": 180.0},
+            {"ramp_to_Pa": 10.0, "over_s": 0.5},
+            {"hold_s": 200.0},
+        ],
+    ),
 }
 # Rp: the penalty lets the lip sink in by t h / (penalty_factor G), about 1e-2 Rp (25 nm) at the
 # highest contact pressures on the default mesh; the warning threshold is 5e-3
@@ -59,8 +80,15 @@ MAX_PENETRATION_OF: dict[str, float] = {}
 # cases that must get at least this far (L/Rp), converged or not; the states up to there must pass
 # the physical checks
 MUST_REACH = {"large aspiration L/Rp >= 3": 3.0, "Dc/Dp = 1.3": 0.3}
-CI = {"dp/E = 2", "nu = 0.5 exactly", "Dc/Dp = 1.3", "k = 1e-20", "lambda = 0.01 s, 1 s steps",
-      "pressure step, biphasic", "release after a long hold"}
+CI = {
+    "dp/E = 2",
+    "nu = 0.5 exactly",
+    "Dc/Dp = 1.3",
+    "k = 1e-20",
+    "lambda = 0.01 s, 1 s steps",
+    "pressure step, biphasic",
+    "release after a long hold",
+}
 
 
 def _param(name):
@@ -112,6 +140,6 @@ def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
     if name in MUST_REACH:
         assert reached >= MUST_REACH[name]
         first = next(i for i, s in enumerate(result.states) if s.length >= MUST_REACH[name])
-        check_physics(result.states[:first + 1], None, max_penetration)
+        check_physics(result.states[: first + 1], None, max_penetration)
     if name == "release after a long hold" and result.status == "completed":
         assert result.states[-1].length < 0.05  # recovers (Rp)

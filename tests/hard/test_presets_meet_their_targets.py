@@ -7,10 +7,10 @@ import copy
 
 import pytest
 import yaml
+from conftest import EXAMPLES
 
 from aspiration.config import parse_scene
 from aspiration.run import run_scene
-from conftest import EXAMPLES
 
 SHORTENED = {  # example: (protocol or pressures, sample times)
     "elastic": ({"pressures_Pa": [50.0, 200.0, 362.0]}, None),
