@@ -12,6 +12,8 @@ import pytest
 
 from aspiration.cli import EXIT_BAD_INPUT, main
 
+pytestmark = pytest.mark.fast
+
 BAD_CONFIGS = Path(__file__).resolve().parent / "data" / "bad_configs"
 
 # file -> a substring the one error line must contain (the key path, and for some the hint)

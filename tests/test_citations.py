@@ -7,7 +7,10 @@ from __future__ import annotations
 import re
 import subprocess
 
+import pytest
 from conftest import ROOT
+
+pytestmark = pytest.mark.fast
 
 CORE = (
     "aspiration/driver.py",

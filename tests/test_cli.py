@@ -13,6 +13,8 @@ from conftest import EXAMPLES, ROOT
 import aspiration
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, _parser, main
 
+pytestmark = pytest.mark.fast
+
 
 def test_version_is_one_string_written_once(capsys):
     assert main(["--version"]) == EXIT_OK

@@ -9,6 +9,8 @@ from conftest import EXAMPLES, scene_dict
 from aspiration.cli import EXIT_BAD_INPUT, main
 from aspiration.config import ConfigError, parse_scene
 
+pytestmark = pytest.mark.fast
+
 
 def test_example_parses_with_defaults():
     scene = parse_scene(yaml.safe_load((EXAMPLES / "elastic.yaml").read_text()))

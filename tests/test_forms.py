@@ -20,6 +20,8 @@ from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
 from forms.pressure_load import Seal, angle_of_point
 from meshes.pipette import PipetteWall
 
+pytestmark = pytest.mark.fast
+
 MESH = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 1, 1)
 RF, RO = 0.15, 1.5
 

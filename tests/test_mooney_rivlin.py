@@ -4,19 +4,18 @@ s = 0, and a scene that runs with it."""
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
-
 import dolfinx_solver  # noqa: F401
 
+import numpy as np
+import pytest
+from conftest import scene_dict
 from dolfinx import fem
+from test_forms import MESH, value
 
 from aspiration.api import solve
 from aspiration.config import parse_scene
-from conftest import scene_dict
 from forms.mooney_rivlin import MooneyRivlin
 from forms.neo_hookean import NeoHookean
-from test_forms import MESH, value
 
 G = 1.0
 
@@ -53,13 +52,17 @@ def test_share_zero_is_the_neo_hookean_solid_of_S4():
     for method in ("cauchy_stress", "first_piola"):
         mr, nh = (getattr(s, method)(F, p) for s in (MooneyRivlin(G, 0.0, 0.4), NeoHookean(G, 0.4)))
         assert np.allclose(value(mr), value(nh), atol=1e-13)
-    assert np.allclose(value(MooneyRivlin(G, 0.0, 0.4).compressible_first_piola(F)),
-                       value(NeoHookean(G, 0.4).compressible_first_piola(F)), atol=1e-13)
+    assert np.allclose(
+        value(MooneyRivlin(G, 0.0, 0.4).compressible_first_piola(F)),
+        value(NeoHookean(G, 0.4).compressible_first_piola(F)),
+        atol=1e-13,
+    )
 
 
 def _length(**material) -> float:
-    data = scene_dict(mesh__mouth_size_over_Rp=0.1, mesh__bulk_size_over_Rp=0.8, output__fields=False,
-                      loading__pressures_Pa=[240.0])
+    data = scene_dict(
+        mesh__mouth_size_over_Rp=0.1, mesh__bulk_size_over_Rp=0.8, output__fields=False, loading__pressures_Pa=[240.0]
+    )
     data["material"].update(material)
     solution = solve(parse_scene(data))
     assert solution.completed, solution.message

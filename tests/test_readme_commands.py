@@ -128,6 +128,7 @@ def test_every_readme_command_runs_as_written(checkout):
         assert (checkout / "results" / name).exists(), name
 
 
+@pytest.mark.fast  # the one small scene of make test-fast
 def test_the_readme_python_api_example_runs_as_written(checkout):
     blocks = FENCED_PYTHON.findall((ROOT / "README.md").read_text())
     assert blocks and "aspiration.solve" in blocks[0]

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import pytest
 from conftest import ROOT
 
 from aspiration.config import Scene
 from aspiration.reference import BEGIN, END, reference
+
+pytestmark = pytest.mark.fast
 
 
 def test_readme_config_reference_is_up_to_date():

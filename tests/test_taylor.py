@@ -5,21 +5,22 @@ each solid and each time-dependent model, with the cortical tension on."""
 
 from __future__ import annotations
 
+import dolfinx_solver  # noqa: F401
+
 import numpy as np
 import pytest
 import ufl
 import yaml
-from mpi4py import MPI
-
-import dolfinx_solver  # noqa: F401
-
+from conftest import EXAMPLES
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
+from mpi4py import MPI
 
 from aspiration.config import parse_scene
 from aspiration.geometry import build_geometry
 from aspiration.problem import build_problem
-from conftest import EXAMPLES
+
+pytestmark = pytest.mark.fast
 
 MODELS = {
     "neo-hookean": ("elastic.yaml", {}),
