@@ -44,7 +44,7 @@ bench: setup
 	$(PY) benchmarks/bench.py
 
 figures: setup
-	$(PY) -m aspiration.figures --out docs/figures
+	$(PY) docs/figures/make_figures.py --out docs/figures
 
 lock: setup
 	$(PY) -m pip freeze --exclude-editable > requirements.lock.new && mv requirements.lock.new requirements.lock

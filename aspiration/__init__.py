@@ -15,10 +15,10 @@ _API = {
     "Solution": "aspiration.api",
     "StopSolve": "aspiration.api",
     "State": "aspiration.api",
-    "Scene": "aspiration.config",
-    "load_scene": "aspiration.config",
-    "parse_scene": "aspiration.config",
-    "ConfigError": "aspiration.config",
+    "Scene": "aspiration.model.config",
+    "load_scene": "aspiration.model.config",
+    "parse_scene": "aspiration.model.config",
+    "ConfigError": "aspiration.model.config",
 }
 __all__ = ["__version__", *_API]
 

@@ -24,13 +24,13 @@ import numpy as np
 from dolfinx import fem
 from mpi4py import MPI
 
-from aspiration.config import Scene, load_scene, parse_scene
-from aspiration.driver import AspirationRun, RunFailed, State, StopRequested
-from aspiration.equilibrium import Equilibrium
-from aspiration.geometry import Geometry, build_geometry
-from aspiration.problem import AspirationProblem, build_problem
-from aspiration.protocol import follow_loading
-from aspiration.scales import Scales
+from aspiration.model.config import Scene, load_scene, parse_scene
+from aspiration.model.geometry import Geometry, build_geometry
+from aspiration.model.problem import AspirationProblem, build_problem
+from aspiration.model.scales import Scales
+from aspiration.solve.driver import AspirationRun, RunFailed, State, StopRequested
+from aspiration.solve.equilibrium import Equilibrium
+from aspiration.solve.protocol import follow_loading
 
 __all__ = ["Simulation", "Solution", "State", "StopSolve", "solve"]
 

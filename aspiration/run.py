@@ -15,13 +15,13 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from aspiration.api import Simulation
-from aspiration.config import Hold, Ramp, Scene
-from aspiration.driver import Equilibrium, State
-from aspiration.logs import WarningTally
-from aspiration.outline import write_pipette_outline
-from aspiration.outputs import CsvLog, FieldLog, OutputField, make_directory, versions, write_json
-from aspiration.problem import AspirationProblem
-from aspiration.scales import Scales
+from aspiration.io.logs import WarningTally
+from aspiration.io.outline import write_pipette_outline
+from aspiration.io.outputs import CsvLog, FieldLog, OutputField, make_directory, versions, write_json
+from aspiration.model.config import Hold, Ramp, Scene
+from aspiration.model.problem import AspirationProblem
+from aspiration.model.scales import Scales
+from aspiration.solve.driver import Equilibrium, State
 
 log = logging.getLogger("aspiration")
 

@@ -11,7 +11,7 @@ where the boundary term is the outward Darcy flux. k is the permeability times G
 when pressures are in units of G, lengths of Rp and time in seconds. In axisymmetry the
 gradient of p has no hoop component, so only the in-plane block of C^-1 enters.
 
-Pressure conditions on the free surface (spec §4: p = -dp on the lumen side, 0 outside, no
+Pressure conditions on the free surface (docs/model.md §4: p = -dp on the lumen side, 0 outside, no
 flux where the cell touches the pipette) are imposed weakly by Nitsche's method with a weight w
 that is 1 on the free surface and 0 in contact: where w = 0 the boundary term drops and the
 natural condition (no flux) holds. The same seal indicator as the suction load picks -dp or 0.

@@ -1,4 +1,4 @@
-"""Axisymmetric kinematics in the r-z plane: 3x3 tensors with the hoop component (spec §4).
+"""Axisymmetric kinematics in the r-z plane: 3x3 tensors with the hoop component (docs/model.md §4).
 
 Coordinates are (r, z) = (x[0], x[1]); vectors are (u_r, u_z). The hoop stretch r/R enters
 F as its (2, 2) entry, so det F is the true volume ratio J.

@@ -1,4 +1,4 @@
-"""Follower pressure on the current surface, and the seal that limits the suction (spec §3).
+"""Follower pressure on the current surface, and the seal that limits the suction (docs/model.md §3).
 
 A surface pressure q acts as the traction t = -q n on the current surface. Its virtual work
 -int q n . v da is written on the reference surface with Nanson's formula n da = J F^-T N dA,

@@ -1,4 +1,4 @@
-"""A weak axial spring that holds the cell while it seats against the lip (spec §3).
+"""A weak axial spring that holds the cell while it seats against the lip (docs/model.md §3, §7).
 
 Nothing but contact resists the rigid axial motion of the cell, so before contact forms the
 tangent is singular. The driver seats the cell with this spring and relaxes it to zero; the

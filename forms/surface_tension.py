@@ -1,6 +1,6 @@
-"""Cortical tension: a constant isotropic tension gamma in the cell's surface (not in the spec).
+"""Cortical tension: a constant isotropic tension gamma in the cell's surface (not in the study).
 
-The cortex under the membrane carries a tension that the spec's bulk models (S4)-(S10) leave
+The cortex under the membrane carries a tension that the study's bulk models (S4)-(S10) leave
 out. Its energy is gamma times the current surface area; in axisymmetry (2 pi dropped) the
 current area per unit reference arc length is r |F2 T|, with r = R + u_r the current radius
 (the hoop stretch r/R times the weight R), T the unit tangent of the reference boundary and F2

@@ -1,4 +1,4 @@
-"""A thick spherical shell A <= rho <= B, quarter annulus in the r-z plane (spec §6 check); with
+"""A thick spherical shell A <= rho <= B, quarter annulus in the r-z plane (the docs/model.md §6 check); with
 A = 0 the solid sphere, a quarter disc (the cortical-tension check)."""
 
 from __future__ import annotations

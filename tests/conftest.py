@@ -21,13 +21,11 @@ def elastic_config() -> dict:
 
 def scene_dict(**sections) -> dict:
     """The elastic example with whole sections or dotted keys replaced."""
+    from aspiration.model.config import set_dotted
+
     data = yaml.safe_load((EXAMPLES / "elastic.yaml").read_text())
     for key, value in sections.items():
-        *parents, leaf = key.split("__")
-        target = data
-        for p in parents:
-            target = target.setdefault(p, {})
-        target[leaf] = value
+        set_dotted(data, key.replace("__", "."), value)  # a__b: keyword arguments cannot hold dots
     return data
 
 

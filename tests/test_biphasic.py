@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import scene_dict
 
-from aspiration.config import parse_scene
+from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
 
 E, NU, TARE = 480.0, 0.4, 10.0
@@ -49,11 +49,11 @@ def test_mass_balance_volume_loss_is_the_integrated_outflow(tmp_path):
     (backward Euler, exact for the discrete balance), to 1e-6 relative."""
     result = run(tmp_path, biphasic(K_CELL, [{"ramp_to_Pa": TARE + 200.0, "over_s": 0.5}, {"hold_s": 3.0}]))
     tare, last = result.states[0], result.states[-1]
-    from aspiration.geometry import build_geometry  # the reference volume of this very mesh
+    from aspiration.model.geometry import build_geometry  # the reference volume of this very mesh
 
     scene = parse_scene(biphasic(K_CELL, [{"hold_s": 1.0}]))
-    from aspiration.problem import build_problem
-    from aspiration.quantities import VolumeChange
+    from aspiration.model.problem import build_problem
+    from aspiration.solve.quantities import VolumeChange
 
     volume = VolumeChange(build_problem(scene, build_geometry(scene))).reference_volume
     lost = (tare.volume_change - last.volume_change) * volume
@@ -139,7 +139,7 @@ def test_near_undrained_pressure_is_smooth_near_the_seal(tmp_path):
     falls: no more than 3 swings above 2% of its range (the undershoots at the two ends of the
     contact arc are the contact pressure's own), where a spurious checkerboard gives one per
     vertex."""
-    from aspiration.plots import read_fields
+    from aspiration.post.plots import read_fields
 
     data = biphasic(
         1e-20,

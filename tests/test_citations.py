@@ -1,6 +1,5 @@
 """The model is cited from docs/model.md, a file every clone has: no comment, docstring or doc
-cites "the spec", a "spec §N" or a file outside the repository. The solver core's files are
-left to their own change (listed in CORE)."""
+cites "the spec", a "spec §N" or a file outside the repository."""
 
 from __future__ import annotations
 
@@ -12,15 +11,6 @@ from conftest import ROOT
 
 pytestmark = pytest.mark.fast
 
-CORE = (
-    "aspiration/driver.py",
-    "aspiration/newton.py",
-    "aspiration/problem.py",
-    "aspiration/quantities.py",
-    "aspiration/stepping.py",
-    "forms/",
-    "meshes/",
-)
 OUTSIDE = re.compile(r"\b[Ss]pec\b ?§|\bthe spec\b|spec/physics|/work/shared|shared notes")
 
 
@@ -28,7 +18,7 @@ def test_no_citation_of_a_file_outside_the_repository():
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     found = []
     for name in tracked:
-        if name.startswith(CORE) or name == "tests/test_citations.py" or not name.endswith((".py", ".md", ".yaml")):
+        if name == "tests/test_citations.py" or not name.endswith((".py", ".md", ".yaml")):
             continue
         text = (ROOT / name).read_text(errors="replace")
         found += [f"{name}:{n}: {line.strip()}" for n, line in enumerate(text.splitlines(), 1) if OUTSIDE.search(line)]

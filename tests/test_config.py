@@ -7,7 +7,7 @@ import yaml
 from conftest import EXAMPLES, scene_dict
 
 from aspiration.cli import EXIT_BAD_INPUT, main
-from aspiration.config import ConfigError, parse_scene
+from aspiration.model.config import ConfigError, parse_scene
 
 pytestmark = pytest.mark.fast
 

@@ -1,5 +1,5 @@
 """The pure-Python controllers, in milliseconds: the load-step and time-step controllers
-(aspiration.stepping) and the seal placement (aspiration.equilibrium.seal_for_arc)."""
+(aspiration.solve.stepping) and the seal placement (aspiration.solve.equilibrium.seal_for_arc)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import math
 
 import pytest
 
-from aspiration.config import SteppingSettings, TimeSteppingSettings
-from aspiration.equilibrium import seal_for_arc
-from aspiration.stepping import StepController, StepTooSmall, TimeController
+from aspiration.model.config import SteppingSettings, TimeSteppingSettings
+from aspiration.solve.equilibrium import seal_for_arc
+from aspiration.solve.stepping import StepController, StepTooSmall, TimeController
 
 pytestmark = pytest.mark.fast
 

@@ -10,7 +10,7 @@ import pytest
 from conftest import EXAMPLES
 
 from aspiration.cli import main
-from aspiration.config import load_scene
+from aspiration.model.config import load_scene
 from aspiration.run import run_scene
 
 

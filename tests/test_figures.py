@@ -1,4 +1,4 @@
-"""make figures (python -m aspiration.figures), in its quick form: every figure is drawn, is not
+"""make figures (docs/figures/make_figures.py), in its quick form: every figure is drawn, is not
 blank, and figures.md carries the numbers; the drained biphasic curve lies between the elastic
 limits (the reference study's finding, also checked to 0.5% in test_biphasic)."""
 
@@ -8,9 +8,19 @@ import re
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from PIL import Image
 
-from aspiration.figures import make_figures
+
+def _make_figures_module():
+    """docs/figures/make_figures.py is a script beside the docs it makes, not package code."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_figures", ROOT / "docs" / "figures" / "make_figures.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
 
 NAMES = ["lengths_dc_dp.png", "lengths_nu.png", "biphasic_steady.png", "creep.png", "shapes.png"]
 
@@ -18,7 +28,7 @@ NAMES = ["lengths_dc_dp.png", "lengths_nu.png", "biphasic_steady.png", "creep.pn
 @pytest.fixture(scope="module")
 def figures(tmp_path_factory):
     out = tmp_path_factory.mktemp("figures")
-    make_figures(out, quick=True, work=tmp_path_factory.mktemp("runs"))
+    _make_figures_module().make_figures(out, quick=True, work=tmp_path_factory.mktemp("runs"))
     return out
 
 

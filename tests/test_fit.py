@@ -20,9 +20,11 @@ from conftest import EXAMPLES, scene_dict
 from mpi4py import MPI
 
 import aspiration
-from aspiration import fit
-from aspiration.config import ConfigError, parse_scene
-from aspiration.half_space import AVERAGE_CELL, sato_length_over_Rp
+from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK
+from aspiration.cli import fit as fit_cli
+from aspiration.model.config import ConfigError, parse_scene
+from aspiration.model.half_space import AVERAGE_CELL, sato_length_over_Rp
+from aspiration.studies import fit
 
 MESH = {"mesh__mouth_size_over_Rp": 0.07, "mesh__bulk_size_over_Rp": 0.7, "output__fields": False}
 RP_UM = 2.5
@@ -103,7 +105,7 @@ def test_bad_data_file_is_one_line_and_exit_2(tmp_path, capsys, case):
     text, expected = BAD_DATA[case]
     args = write_case(tmp_path, creep_dict({}, {"data": "data.csv", "parameters": CREEP_FIT}), "", [], [])
     (tmp_path / "data.csv").write_text(text)
-    assert fit.main(args) == fit.EXIT_BAD_INPUT
+    assert fit_cli.main(args) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("aspirate: error: "), err
     assert expected in err[0]
@@ -193,11 +195,11 @@ def test_elastic_fit_recovers_E_within_1_percent(tmp_path, elastic_truth):
     args = write_case(
         tmp_path, elastic_dict(300.0, section), "pressure_Pa,length_um", np.array(ELASTIC_PRESSURES), measured
     )
-    scene, data, _ = fit._inputs(args)
+    scene, data, _ = fit_cli._inputs(args)
     model = fit.ElasticModel(scene, data, fit.Solves(scene, MPI.COMM_SELF), [100.0, 3000.0])
     interpolated = model.lengths({"youngs_modulus_Pa": ELASTIC_TRUE_E})
     assert np.max(np.abs(interpolated - elastic_truth)) < 1e-3
-    assert fit.main(args) == fit.EXIT_OK
+    assert fit_cli.main(args) == EXIT_OK
     result = json.loads((tmp_path / "out" / "fit.json").read_text())
     E = result["parameters"]["youngs_modulus_Pa"]
     assert E["value"] == pytest.approx(ELASTIC_TRUE_E, rel=0.01)
@@ -245,7 +247,7 @@ def test_creep_fit_recovers_E_beta_lambda(tmp_path):
         CREEP_TIMES,
         noisy(truth, seed=2),
     )
-    assert fit.main(args) == fit.EXIT_OK
+    assert fit_cli.main(args) == EXIT_OK
     result = json.loads((tmp_path / "out" / "fit.json").read_text())
     values = {n: p["value"] for n, p in result["parameters"].items()}
     assert values["youngs_modulus_Pa"] == pytest.approx(CREEP_TRUE["youngs_modulus_Pa"], rel=0.02)

@@ -13,7 +13,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from aspiration.problem import pipette_profile
+from aspiration.model.problem import pipette_profile
 from forms.contact import smooth_ramp, smooth_ramp_integral
 from forms.kinematics import deformation_gradient
 from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young

@@ -17,10 +17,10 @@ import yaml
 from conftest import scene_dict
 from matplotlib.figure import Figure
 
-import aspiration.plots as plots
+import aspiration.post.plots as plots
 from aspiration.cli import EXIT_FAILED, EXIT_OK, main
-from aspiration.config import parse_scene
-from aspiration.half_space import (
+from aspiration.model.config import parse_scene
+from aspiration.model.half_space import (
     AVERAGE_CELL,
     WALL_FACTOR,
     sato_history_length_over_Rp,

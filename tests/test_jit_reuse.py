@@ -18,10 +18,10 @@ import yaml
 from conftest import EXAMPLES
 from mpi4py import MPI
 
-from aspiration.config import parse_scene
-from aspiration.equilibrium import Equilibrium
-from aspiration.geometry import build_geometry
-from aspiration.problem import build_problem
+from aspiration.model.config import parse_scene
+from aspiration.model.geometry import build_geometry
+from aspiration.model.problem import build_problem
+from aspiration.solve.equilibrium import Equilibrium
 
 
 def compiled_modules(scene) -> list[str]:

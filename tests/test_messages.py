@@ -14,7 +14,7 @@ from conftest import EXAMPLES, scene_dict
 
 from aspiration import fit
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from aspiration.config import load_scene
+from aspiration.model.config import load_scene
 
 
 def test_check_on_a_sweep_file_says_it_is_one(capsys):

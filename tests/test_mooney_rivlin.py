@@ -13,7 +13,7 @@ from dolfinx import fem
 from test_forms import MESH, value
 
 from aspiration.api import solve
-from aspiration.config import parse_scene
+from aspiration.model.config import parse_scene
 from forms.mooney_rivlin import MooneyRivlin
 from forms.neo_hookean import NeoHookean
 

@@ -16,10 +16,10 @@ import yaml
 from conftest import EXAMPLES, scene_dict
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, main
-from aspiration.config import parse_scene
-from aspiration.geometry import pipette_wall
-from aspiration.outline import pipette_outline
-from aspiration.plots import _pipette_wall_um
+from aspiration.io.outline import pipette_outline
+from aspiration.model.config import parse_scene
+from aspiration.model.geometry import pipette_wall
+from aspiration.post.plots import _pipette_wall_um
 
 COARSE = {
     "mesh__mouth_size_over_Rp": 0.1,

@@ -8,7 +8,7 @@ from conftest import scene_dict
 from PIL import Image
 
 from aspiration.cli import EXIT_BAD_INPUT, main
-from aspiration.config import parse_scene
+from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "output__fields": False}

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from conftest import scene_dict
 
-from aspiration.config import ConfigError, parse_scene
-from aspiration.presets import PRESETS
+from aspiration.model.config import ConfigError, parse_scene
+from aspiration.model.presets import PRESETS
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))

@@ -1,12 +1,12 @@
-"""The README's config reference is the one the schema generates (python -m aspiration.reference)."""
+"""The README's config reference is the one the schema generates (python -m aspiration.io.reference)."""
 
 from __future__ import annotations
 
 import pytest
 from conftest import ROOT
 
-from aspiration.config import Scene
-from aspiration.reference import BEGIN, END, reference
+from aspiration.io.reference import BEGIN, END, reference
+from aspiration.model.config import Scene
 
 pytestmark = pytest.mark.fast
 
@@ -14,7 +14,7 @@ pytestmark = pytest.mark.fast
 def test_readme_config_reference_is_up_to_date():
     readme = (ROOT / "README.md").read_text()
     section = readme.split(BEGIN, 1)[1].split(END, 1)[0]
-    assert section.strip() == reference().strip(), "run: python -m aspiration.reference --write README.md"
+    assert section.strip() == reference().strip(), "run: python -m aspiration.io.reference --write README.md"
 
 
 def test_reference_lists_every_key_of_every_section():

@@ -21,12 +21,12 @@ from mpi4py import MPI
 from petsc4py import PETSc
 from scipy.optimize import brentq
 
-from aspiration.config import NewtonSettings, parse_scene
-from aspiration.free_sphere import free_sphere_stretch
-from aspiration.geometry import build_geometry
-from aspiration.newton import NewtonSolver
-from aspiration.problem import build_problem, taylor_hood_space
-from aspiration.scales import Scales
+from aspiration.model.config import NewtonSettings, parse_scene
+from aspiration.model.free_sphere import free_sphere_stretch
+from aspiration.model.geometry import build_geometry
+from aspiration.model.problem import build_problem, taylor_hood_space
+from aspiration.model.scales import Scales
+from aspiration.solve.newton import NewtonSolver
 from forms.equilibrium import mixed_solid_work
 from forms.kinematics import deformation_gradient
 from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
@@ -95,7 +95,7 @@ def test_free_sphere_shrinks_to_the_closed_form(volumetric, element):
 
 @pytest.mark.parametrize("volumetric", ["quadratic", "log"])
 def test_seating_start_is_the_closed_form(volumetric):
-    """aspiration.problem seats a tense cell from the free sphere's state (forms.surface_tension)."""
+    """aspiration.model.problem seats a tense cell from the free sphere's state (forms.surface_tension)."""
     b = material_of(volumetric).inverse_bulk_modulus
     assert free_sphere_stretch(VOLUMETRIC_ENERGIES[volumetric], b, TENSION, RC) == pytest.approx(
         closed_form_stretch(volumetric), abs=1e-12
@@ -132,7 +132,7 @@ def test_off_by_default_adds_nothing_to_the_forms():
         for c in ({}, {"material__cortical_tension_N_per_m": 0.0}, {"material__cortical_tension_N_per_m": 1e-4})
     )
     assert default == explicit_zero
-    assert default[2] == 2  # the study's model: contact and suction (cf. aspiration.problem)
+    assert default[2] == 2  # the study's model: contact and suction (cf. aspiration.model.problem)
     assert on[0] != default[0] and on[2] == default[2] + 2
 
 
@@ -163,7 +163,7 @@ def _aspirate(tmp_path, tension: float):
 
 
 def test_tense_cell_seats_shrunk_and_is_stiffer(tmp_path):
-    """Seating starts from the free sphere's shrink (aspiration.problem.shrunk_start): the tare
+    """Seating starts from the free sphere's shrink (aspiration.model.problem.shrunk_start): the tare
     state keeps that volume (the tare suction and the contact barely change it), and the tension
     resists the aspiration: L at the same pressure is smaller."""
     scene, tense = _aspirate(tmp_path, 1e-4)

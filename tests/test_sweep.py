@@ -21,11 +21,10 @@ import yaml
 from conftest import EXAMPLES, ROOT, mpirun_or_skip
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
-from aspiration.config import ConfigError, load_scene
-from aspiration.sweep import (
+from aspiration.cli.sweep import add_arguments, main
+from aspiration.model.config import ConfigError, load_scene
+from aspiration.studies.sweep import (
     SWEEP_CSV,
-    add_arguments,
-    main,
     prepare_output,
     requested_labels,
     scene_id,

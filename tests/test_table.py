@@ -12,17 +12,16 @@ import numpy as np
 import pytest
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK
-from aspiration.config import parse_scene
+from aspiration.cli.table import add_arguments, main
+from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
-from aspiration.table import (
+from aspiration.studies.table import (
     DEFAULT_BASE,
     TABLE_CSV,
     TABLE_PNG,
     THERET_SLOPE,
-    add_arguments,
     corrected_modulus,
     fit_slope,
-    main,
     table_rows,
 )
 

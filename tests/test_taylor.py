@@ -16,9 +16,9 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 
-from aspiration.config import parse_scene
-from aspiration.geometry import build_geometry
-from aspiration.problem import build_problem
+from aspiration.model.config import parse_scene
+from aspiration.model.geometry import build_geometry
+from aspiration.model.problem import build_problem
 
 pytestmark = pytest.mark.fast
 

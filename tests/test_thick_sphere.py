@@ -19,9 +19,9 @@ from dolfinx import fem, la
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from aspiration.config import NewtonSettings
-from aspiration.newton import NewtonSolver
-from aspiration.problem import taylor_hood_space
+from aspiration.model.config import NewtonSettings
+from aspiration.model.problem import taylor_hood_space
+from aspiration.solve.newton import NewtonSolver
 from forms.equilibrium import mixed_solid_work
 from forms.kinematics import deformation_gradient
 from forms.neo_hookean import NeoHookean

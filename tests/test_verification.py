@@ -9,7 +9,7 @@ import pytest
 from conftest import scene_dict
 from mpi4py import MPI
 
-from aspiration.config import parse_scene
+from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
 
 E = 480.0
@@ -51,10 +51,10 @@ def test_large_aspiration_beyond_dp_over_E_of_one(tmp_path):
 
 def _solved(pressures_Pa, **changes):
     """The run object of the example after continuing through pressures_Pa (no files)."""
-    from aspiration.driver import AspirationRun, Equilibrium
-    from aspiration.geometry import build_geometry
-    from aspiration.problem import build_problem
-    from aspiration.protocol import follow_loading
+    from aspiration.model.geometry import build_geometry
+    from aspiration.model.problem import build_problem
+    from aspiration.solve.driver import AspirationRun, Equilibrium
+    from aspiration.solve.protocol import follow_loading
 
     scene = parse_scene(scene_dict(output__fields=False, loading__pressures_Pa=pressures_Pa, **changes))
     problem = build_problem(scene, build_geometry(scene))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import scene_dict
 
-from aspiration.config import parse_scene
+from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
 
 E, NU, TARE = 480.0, 0.4, 10.0

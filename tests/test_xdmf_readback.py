@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from conftest import scene_dict
 
-from aspiration.config import parse_scene
-from aspiration.geometry import pipette_wall
+from aspiration.model.config import parse_scene
+from aspiration.model.geometry import pipette_wall
 from aspiration.run import run_scene
 from meshes.cell import place_cell
 

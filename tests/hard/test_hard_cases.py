@@ -12,7 +12,7 @@ import pytest
 import yaml
 from conftest import EXAMPLES, scene_dict
 
-from aspiration.config import parse_scene
+from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
 
 E = 480.0

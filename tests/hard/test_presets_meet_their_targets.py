@@ -9,7 +9,7 @@ import pytest
 import yaml
 from conftest import EXAMPLES
 
-from aspiration.config import parse_scene
+from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
 
 SHORTENED = {  # example: (protocol or pressures, sample times)

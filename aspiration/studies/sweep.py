@@ -10,7 +10,6 @@ scenes that already have a completed (or failed) row: see docs/sweeps.md.
 
 from __future__ import annotations
 
-import argparse
 import copy
 import csv
 import fcntl
@@ -22,7 +21,6 @@ import json
 import logging
 import os
 import re
-import sys
 import time
 from dataclasses import dataclass
 from functools import cached_property
@@ -37,7 +35,8 @@ from mpi4py import MPI
 from pydantic import Field, model_validator
 
 from aspiration.api import Simulation
-from aspiration.config import (
+from aspiration.io.outputs import directory_problem, rounded
+from aspiration.model.config import (
     ConfigError,
     Ramp,
     Scene,
@@ -46,16 +45,16 @@ from aspiration.config import (
     format_key,
     parse_scene,
     read_yaml,
+    set_dotted,
     validate_mapping,
 )
-from aspiration.driver import StopOnSignals
-from aspiration.outputs import directory_problem, rounded
+from aspiration.model.scales import Scales
 from aspiration.run import creep_summary, output_fields, run_scene, state_row
-from aspiration.scales import Scales
+from aspiration.solve.driver import StopOnSignals
 
 log = logging.getLogger("aspiration")
 # Every group leader reports its own scenes; the "aspiration" logger speaks on rank 0 only.
-progress_log = logging.getLogger("aspiration.sweep")
+progress_log = logging.getLogger("aspiration.studies.sweep")
 
 SWEEP_CSV = "sweep.csv"
 MANIFEST = "sweep.json"
@@ -243,16 +242,6 @@ def scene_data(sweep: Sweep, base: dict, overrides: dict) -> dict:
     for key, value in [*sweep.common.items(), *overrides.items()]:
         set_dotted(data, key, copy.deepcopy(value))
     return data
-
-
-def set_dotted(data: dict, dotted: str, value: Any) -> None:
-    *parents, leaf = dotted.split(".")
-    for depth, key in enumerate(parents):
-        data = data.setdefault(key, {})
-        if not isinstance(data, dict):
-            where = ".".join(parents[: depth + 1])
-            raise ConfigError(f"{dotted}: {where} is a value ({data!r}), not a section with keys")
-    data[leaf] = value
 
 
 def fingerprint(sweep: Sweep, base: dict) -> str:
@@ -477,11 +466,13 @@ class SweepRun:
         return columns(self.sweep, self.scenes)
 
 
-def run_sweep(run: SweepRun, *, force: bool = False, retry_failed: bool = False, stamp: str = "") -> int:
-    """Solve the pending scenes (validated already). Returns the exit code, the same on every
-    rank; raises ConfigError for a rank count or an output directory that does not fit."""
-    from aspiration.cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
+OUTCOMES = ("completed", "failed", "interrupted")  # in order of gravity
 
+
+def run_sweep(run: SweepRun, *, force: bool = False, retry_failed: bool = False, stamp: str = "") -> str:
+    """Solve the pending scenes (validated already). Returns the outcome, the same on every rank:
+    "completed", "failed" (sweep.csv holds a scene that did not complete) or "interrupted";
+    raises ConfigError for a rank count or an output directory that does not fit."""
     world = MPI.COMM_WORLD
     size = run.sweep.ranks_per_scene
     if world.size % size:
@@ -521,8 +512,8 @@ def run_sweep(run: SweepRun, *, force: bool = False, retry_failed: bool = False,
         failed = True
     if world.rank == 0:
         _picture(run)
-    code = EXIT_INTERRUPTED if interrupted else EXIT_FAILED if failed else EXIT_OK
-    return world.allreduce(code, op=MPI.MAX)  # 130 > 1 > 0: the worst outcome of any group
+    outcome = 2 if interrupted else 1 if failed else 0
+    return OUTCOMES[world.allreduce(outcome, op=MPI.MAX)]  # the worst outcome of any group
 
 
 def _setup(run: SweepRun, world, force: bool, retry_failed: bool, stamp: str) -> set[str] | str:
@@ -598,7 +589,7 @@ SWEEP_PNG = "sweep.png"
 
 def _picture(run: SweepRun) -> None:
     """sweep.png: every scene's L/Rp curve, labelled by its overrides."""
-    from aspiration.plots import plot_sweep
+    from aspiration.post.plots import plot_sweep
 
     scenes = [
         (
@@ -628,72 +619,3 @@ def _report(run: SweepRun) -> int:
         run.out / SWEEP_CSV,
     )
     return sum(status != "completed" for status in statuses)
-
-
-# -- command line -------------------------------------------------------------------------------
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("config", type=Path, help="the sweep file (base scene plus grid or scenes)")
-    parser.add_argument("--out", type=Path, help="output directory (overrides output.directory)")
-    parser.add_argument("--force", action="store_true", help="start over: forget the rows already in sweep.csv")
-    parser.add_argument(
-        "--retry-failed",
-        action="store_true",
-        help="rerun the scenes whose row says failed (completed ones are still skipped)",
-    )
-    parser.add_argument("--check", action="store_true", help="validate the sweep and every scene, solve nothing")
-
-
-def main(args: argparse.Namespace) -> int:
-    # the CLI imports this module, so its names are imported here, when both are loaded
-    from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, report_error, say
-
-    configure_progress(args)
-    try:
-        sweep, base, source = load_sweep(args.config)
-        scenes = plan_scenes(sweep, base, source)
-    except ConfigError as exc:
-        return report_error(str(exc), EXIT_BAD_INPUT)
-    if args.check:
-        say(f"{args.config}: ok, {len(scenes)} scenes")
-        return EXIT_OK
-    run = SweepRun(sweep, scenes, args.out or Path(sweep.output.directory), getattr(args, "verbose", False))
-    code = solve(run, args, fingerprint(sweep, base))
-    if code == EXIT_FAILED:
-        return report_error(
-            f"some scenes did not complete: their rows in {run.out / SWEEP_CSV} say why (--retry-failed reruns them)",
-            code,
-        )
-    return code
-
-
-def solve(run: SweepRun, args: argparse.Namespace, stamp: str) -> int:
-    """run_sweep with the CLI's exit codes and messages: 2 for an output directory or rank count
-    that does not fit, 130 (with the line that says how to resume) if interrupted."""
-    from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, report_error
-
-    try:
-        code = run_sweep(run, force=args.force, retry_failed=args.retry_failed, stamp=stamp)
-    except ConfigError as exc:
-        return report_error(str(exc), EXIT_BAD_INPUT)
-    except KeyboardInterrupt:  # a second Ctrl-C
-        code = EXIT_INTERRUPTED
-    if code == EXIT_INTERRUPTED:
-        return report_error(f"interrupted: the finished scenes are in {run.out / SWEEP_CSV}; run again to resume", code)
-    return code
-
-
-def configure_progress(args: argparse.Namespace) -> None:
-    """Every group leader reports its own scenes: the "aspiration" logger speaks on rank 0
-    only, which would show rank 0's share alone. -q and -v as for the rest."""
-    verbose, quiet = getattr(args, "verbose", False), getattr(args, "quiet", False)
-    level = logging.DEBUG if verbose else logging.ERROR if quiet else logging.INFO
-    logger = progress_log
-    logger.handlers.clear()
-    logger.propagate = False
-    handler = logging.StreamHandler(sys.stderr)
-    prefix = f"[{MPI.COMM_WORLD.rank}] " if MPI.COMM_WORLD.size > 1 else ""
-    handler.setFormatter(logging.Formatter(prefix + "%(message)s"))
-    logger.addHandler(handler)
-    logger.setLevel(level)

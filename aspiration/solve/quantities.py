@@ -19,8 +19,8 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from aspiration.geometry import SURFACE_QUADRATURE_DEGREE
-from aspiration.problem import AspirationProblem
+from aspiration.model.geometry import SURFACE_QUADRATURE_DEGREE
+from aspiration.model.problem import AspirationProblem
 from forms.kinematics import radius
 from meshes import Tags
 

@@ -11,8 +11,8 @@ import dolfinx
 import ufl
 from mpi4py import MPI
 
-from aspiration.config import Scene
-from aspiration.scales import Scales
+from aspiration.model.config import Scene
+from aspiration.model.scales import Scales
 from meshes import CellMesh, CellPlacement, PipetteWall, Tags, cell_in_pipette
 
 # Facet integrals see the sharp contact onset: they are cheap (1D), so integrate them finely.

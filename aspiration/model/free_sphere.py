@@ -6,12 +6,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from aspiration.config import Scene
+    from aspiration.model.config import Scene
 
 
 def free_sphere_stretch_of(scene: Scene) -> float:
     """The stretch l of the scene's cell, free, under its cortical tension alone."""
-    from aspiration.scales import Scales
+    from aspiration.model.scales import Scales
     from forms.solid import VOLUMETRIC_ENERGIES
 
     material, scales = scene.material, Scales.of(scene)

@@ -13,13 +13,13 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from aspiration.config import Ramp
-from aspiration.continuation import continue_through, continue_to
-from aspiration.newton import newton_effort
-from aspiration.stepping import StepController, TimeController
+from aspiration.model.config import Ramp
+from aspiration.solve.continuation import continue_through, continue_to
+from aspiration.solve.newton import newton_effort
+from aspiration.solve.stepping import StepController, TimeController
 
 if TYPE_CHECKING:
-    from aspiration.driver import AspirationRun
+    from aspiration.solve.driver import AspirationRun
 
 
 def follow_loading(run: AspirationRun) -> None:

@@ -13,15 +13,17 @@ import logging
 import sys
 from pathlib import Path
 
-from aspiration.config import ConfigError, load_scene
+from aspiration.model.config import ConfigError, load_scene
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
-NOT_YET: dict[str, str] = {}  # subcommands announced but not built: they say so and exit 2
 # Subcommands that live in their own module: add_arguments(parser) and main(args) -> exit code
 MODULE_COMMANDS = {
-    "sweep": ("aspiration.sweep", "many scenes over MPI ranks, one CSV row each, resumable"),
-    "table": ("aspiration.table", "the half-space correction table: slope of L/Rp against dp/E over nu and Dc/Dp"),
-    "fit": ("aspiration.fit", "fit material parameters to a measured curve (docs/fitting.md)"),
+    "sweep": ("aspiration.cli.sweep", "many scenes over MPI ranks, one CSV row each, resumable"),
+    "table": (
+        "aspiration.cli.table",
+        "the half-space correction table: slope of L/Rp against dp/E over nu and Dc/Dp",
+    ),
+    "fit": ("aspiration.cli.fit", "fit material parameters to a measured curve (docs/fitting.md)"),
 }
 
 
@@ -73,9 +75,6 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("config", type=Path, help="the scene, a YAML file")
     for name, (module, what) in MODULE_COMMANDS.items():
         importlib.import_module(module).add_arguments(command(name, what))
-    for name, what in NOT_YET.items():
-        p = command(name, f"not available yet: {what}")
-        p.add_argument("args", nargs="*", help="ignored")
     return parser
 
 
@@ -85,11 +84,9 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse already printed its one-line usage error
         return EXIT_OK if exc.code == 0 else EXIT_BAD_INPUT
-    from aspiration.logs import configure
+    from aspiration.io.logs import configure
 
     configure(logging.DEBUG if args.verbose else logging.ERROR if args.quiet else logging.INFO)
-    if args.command in NOT_YET:
-        return report_error(f"'aspirate {args.command}' ({NOT_YET[args.command]}) is not implemented in this version")
     if args.command in MODULE_COMMANDS:
         return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)
     if args.command == "plot":
@@ -110,7 +107,7 @@ def _plot(results: Path, field: str | None = None, times: list[float] | None = N
     --times asked for the shapes: then that is an error."""
     from mpi4py import MPI
 
-    from aspiration.plots import NoFields, ResultsError, draw_shapes, plan_shapes, plot_length, read_results
+    from aspiration.post.plots import NoFields, ResultsError, draw_shapes, plan_shapes, plot_length, read_results
 
     if MPI.COMM_WORLD.rank != 0:
         return EXIT_OK
@@ -135,9 +132,9 @@ def _plot(results: Path, field: str | None = None, times: list[float] | None = N
 
 
 def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
-    from aspiration.driver import StopOnSignals
-    from aspiration.outputs import OutputError
+    from aspiration.io.outputs import OutputError
     from aspiration.run import OutputExists, run_scene
+    from aspiration.solve.driver import StopOnSignals
 
     try:
         with StopOnSignals():  # Ctrl-C or SIGTERM: finish the current state, write, exit

@@ -275,7 +275,7 @@ class MeshSettings(Strict):
 
 
 class NewtonSettings(Strict):
-    """Damped Newton (aspiration.newton): converged when the residual norm falls below
+    """Damped Newton (aspiration.solve.newton): converged when the residual norm falls below
     max(rtol x its first value, atol); max_iterations is a safeguard, not a target."""
 
     rtol: Positive = 1e-9
@@ -348,7 +348,7 @@ class SeatingSettings(Strict):
 
 
 class SolverSettings(Strict):
-    """accuracy: a preset of the mesh and time tolerances (aspiration.presets: fast 2%, default
+    """accuracy: a preset of the mesh and time tolerances (aspiration.model.presets: fast 2%, default
     0.5%, reference 0.05% in L, from make bench); keys a scene sets itself win."""
 
     accuracy: Literal["fast", "default", "reference"] = "default"
@@ -480,7 +480,7 @@ class Scene(Strict):
     @model_validator(mode="before")
     @classmethod
     def _accuracy_preset(cls, data: Any) -> Any:
-        from aspiration.presets import apply_preset
+        from aspiration.model.presets import apply_preset
 
         return apply_preset(data)
 
@@ -500,7 +500,7 @@ class Scene(Strict):
         gamma = self.material.cortical_tension_N_per_m
         if gamma == 0:
             return self
-        from aspiration.free_sphere import free_sphere_stretch_of
+        from aspiration.model.free_sphere import free_sphere_stretch_of
 
         key, diameter = f"material.cortical_tension_N_per_m = {gamma:g}", self.cell.diameter_um
         try:
@@ -712,14 +712,19 @@ def load_scene(path: str | PathLike[str], overrides: dict[str, Any] | None = Non
     path = Path(path)
     data = read_yaml(path)
     for dotted, value in (overrides or {}).items():
-        _set_dotted(data, dotted, value)
+        set_dotted(data, dotted, value)
     return parse_scene(data, str(path))
 
 
-def _set_dotted(data: dict, dotted: str, value: Any) -> None:
+def set_dotted(data: dict, dotted: str, value: Any) -> None:
+    """data[a][b][c] = value for dotted = "a.b.c", creating missing sections; ConfigError if a
+    section on the way is a value."""
     *parents, leaf = dotted.split(".")
-    for key in parents:
+    for depth, key in enumerate(parents):
         data = data.setdefault(key, {})
+        if not isinstance(data, dict):
+            where = ".".join(parents[: depth + 1])
+            raise ConfigError(f"{dotted}: {where} is a value ({data!r}), not a section with keys")
     data[leaf] = value
 
 

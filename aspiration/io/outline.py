@@ -15,7 +15,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from aspiration.config import Pipette, Scene
+from aspiration.model.config import Pipette, Scene
 from meshes.pipette import PipetteWall
 
 log = logging.getLogger("aspiration")

@@ -22,10 +22,17 @@ import logging
 import math
 from dataclasses import replace
 
-from aspiration.config import Scene
-from aspiration.newton import NewtonReport, NewtonSolver
-from aspiration.problem import AspirationProblem
-from aspiration.quantities import ContactState, FluidOutflow, MaxStretch, SurfaceFolds, TipDisplacement, VolumeChange
+from aspiration.model.config import Scene
+from aspiration.model.problem import AspirationProblem
+from aspiration.solve.newton import NewtonReport, NewtonSolver
+from aspiration.solve.quantities import (
+    ContactState,
+    FluidOutflow,
+    MaxStretch,
+    SurfaceFolds,
+    TipDisplacement,
+    VolumeChange,
+)
 
 log = logging.getLogger("aspiration")
 

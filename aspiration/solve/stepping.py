@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from aspiration.config import SteppingSettings, TimeSteppingSettings
+from aspiration.model.config import SteppingSettings, TimeSteppingSettings
 
 
 class StepTooSmall(RuntimeError):
@@ -51,7 +51,7 @@ class TimeController:
     """Time steps of a protocol segment, in seconds.
 
     The step grows with easy Newton solves and follows the factors the history's error
-    monitors suggest (aspiration.history.RateMonitor: the Maxwell stress update, O(dt^3), and
+    monitors suggest (aspiration.model.history.RateMonitor: the Maxwell stress update, O(dt^3), and
     the backward Euler volume change, O(dt^2)).
     `restart` at every segment: small after a ramp; `cap` bounds the load increment per step
     within a ramp."""

@@ -22,7 +22,6 @@ fit.json "check", and in tests/test_fit.py):
 
 from __future__ import annotations
 
-import argparse
 import csv
 import logging
 import math
@@ -33,8 +32,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, report_error, say
-from aspiration.config import ELASTIC_MODELS, ConfigError, FitParameter, Hold, Ramp, Scene, load_scene, read_text
+from aspiration.model.config import ELASTIC_MODELS, FitParameter, Hold, Ramp, Scene, read_text
 
 log = logging.getLogger("aspiration")
 
@@ -198,7 +196,7 @@ class Solves:
     counted and timed. Nothing is written: the states come back in memory."""
 
     def __init__(self, scene: Scene, comm: MPI.Comm):
-        from aspiration.geometry import build_geometry
+        from aspiration.model.geometry import build_geometry
 
         self.geometry = build_geometry(scene, comm)
         self.count, self.seconds = 0, 0.0
@@ -251,7 +249,7 @@ class ElasticModel:
     def __init__(self, scene: Scene, data: Measured, solves: Solves, bounds: list[float]):
         from scipy.interpolate import PchipInterpolator
 
-        from aspiration.scales import Scales
+        from aspiration.model.scales import Scales
 
         lowest, highest = bounds
         self.pressures, self.tare = data.x, scene.loading.tare_pressure_Pa
@@ -554,7 +552,7 @@ class FitResult:
 
 def fit_scene(scene: Scene, data: Measured, comm: MPI.Comm = MPI.COMM_WORLD) -> FitResult:
     """The fit; its warnings are counted in the result and repeated at the end."""
-    from aspiration.logs import WarningTally
+    from aspiration.io.logs import WarningTally
 
     tally = WarningTally()
     try:
@@ -679,7 +677,7 @@ def creep_step_Pa(scene: Scene) -> float:
 
 
 def classic_estimates(scene: Scene, data: Measured) -> dict:
-    from aspiration.half_space import WALL_FACTOR
+    from aspiration.model.half_space import WALL_FACTOR
 
     Rp = scene.pipette.inner_radius_um
     L = data.length_um / Rp
@@ -706,7 +704,7 @@ def _sato_fit(t: np.ndarray, L: np.ndarray, step_Pa: float) -> dict:
     tau = lambda (1 + beta))."""
     from scipy.optimize import least_squares
 
-    from aspiration.half_space import WALL_FACTOR, sato_length_over_Rp
+    from aspiration.model.half_space import WALL_FACTOR, sato_length_over_Rp
 
     scale = WALL_FACTOR * step_Pa / math.pi
     k1 = scale / max(L[-1], 1e-12)
@@ -732,7 +730,7 @@ def _sato_fit(t: np.ndarray, L: np.ndarray, step_Pa: float) -> dict:
 
 def classic_curve(classic: dict, scene: Scene, data: Measured, x: np.ndarray) -> np.ndarray:
     """L/Rp of the classic fit at x (times or pressures); NaN where there is none."""
-    from aspiration.half_space import sato_length_over_Rp, theret_length_over_Rp
+    from aspiration.model.half_space import sato_length_over_Rp, theret_length_over_Rp
 
     if data.kind == "equilibria":
         return theret_length_over_Rp(x - scene.loading.tare_pressure_Pa, classic["theret"]["youngs_modulus_Pa"])
@@ -744,7 +742,7 @@ def classic_curve(classic: dict, scene: Scene, data: Measured, x: np.ndarray) ->
 
 # -- outputs ----------------------------------------------------------------------------------
 def summary(result: FitResult, classic: dict) -> dict:
-    from aspiration.outputs import versions
+    from aspiration.io.outputs import versions
 
     Rp = result.scene.pipette.inner_radius_um
     fit, fitted = result.fit, result.scene.fit.parameters.fitted
@@ -811,7 +809,7 @@ def dense_curve(result: FitResult) -> tuple[np.ndarray, np.ndarray]:
 
 
 def write_outputs(out: Path, result: FitResult, classic: dict, comm: MPI.Comm) -> None:
-    from aspiration.outputs import write_json
+    from aspiration.io.outputs import write_json
 
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
@@ -876,63 +874,3 @@ def _classic_label(classic: dict, data: Measured) -> str:
         return f"E = {classic['theret']['youngs_modulus_Pa']:.4g} Pa"
     s = classic.get("sato")
     return f"k1 = {s['k1_Pa']:.3g}, k2 = {s['k2_Pa']:.3g} Pa, tau = {s['tau_s']:.3g} s" if s else "too few points"
-
-
-# -- command line -----------------------------------------------------------------------------
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("config", type=Path, help="a scene with a fit: section")
-    parser.add_argument("--out", type=Path, help="output directory (overrides output.directory)")
-    parser.add_argument("--force", action="store_true", help="overwrite an earlier fit in the output directory")
-
-
-def main(args: argparse.Namespace) -> int:
-    """Exit codes: 0 fitted, 1 the fit failed or did not converge (fit.json says which), 2 bad input."""
-    from aspiration.driver import StopOnSignals
-
-    comm = MPI.COMM_WORLD
-    from aspiration.outputs import OutputError
-
-    try:
-        scene, data, out = _inputs(args)
-    except (ConfigError, DataError, OutputError) as exc:
-        return report_error(str(exc), EXIT_BAD_INPUT)
-    try:
-        with StopOnSignals():
-            result = fit_scene(scene, data, comm)
-    except FitFailed as exc:
-        return report_error(f"fit failed: {exc}", EXIT_FAILED)
-    except KeyboardInterrupt:
-        return report_error("interrupted: nothing was written", EXIT_INTERRUPTED)
-    classic = classic_estimates(scene, data)
-    write_outputs(out, result, classic, comm)
-    _report(result, classic, out)
-    return (
-        EXIT_OK
-        if result.limit is None
-        else report_error(f"the fit is not a free minimum: {result.limit} (fit.json has where it stopped)", EXIT_FAILED)
-    )
-
-
-def _inputs(args: argparse.Namespace) -> tuple[Scene, Measured, Path]:
-    from aspiration.outputs import make_directory
-
-    scene = load_scene(args.config)
-    if scene.fit is None:
-        raise ConfigError(f"{args.config}: no fit: section (fit.data and fit.parameters; see docs/fitting.md)")
-    data = read_data(data_path(Path(args.config), scene))
-    check_data(data, scene)
-    out = args.out or Path(scene.output.directory)
-    if not getattr(args, "force", False) and any((out / name).exists() for name in RESULT_FILES):
-        raise ConfigError(f"{out} already holds a fit: choose another --out (or output.directory), or pass --force")
-    make_directory(out, MPI.COMM_WORLD)  # before the solves, not after them
-    return scene, data, out
-
-
-def _report(result: FitResult, classic: dict, out: Path) -> None:
-    Rp = result.scene.pipette.inner_radius_um
-    lines = [f"{n} = {result.fit.values[n]:.5g} +- {result.fit.stderr[n]:.2g}" for n in result.fit.stderr]
-    sigma = scatter(result.fit.residuals, len(result.fit.stderr)) * Rp
-    say(
-        f"{result.status}: {', '.join(lines)}; scatter {sigma:.3g} um; {result.solves} solves, "
-        f"{result.wall_seconds:.0f} s; results in {out}"
-    )

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from aspiration.config import Scene
+    from aspiration.model.config import Scene
 
 
 @dataclass(frozen=True)

@@ -21,11 +21,11 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
-from aspiration.config import TIME_DEPENDENT_MODELS, Scene
-from aspiration.free_sphere import free_sphere_stretch_of
-from aspiration.geometry import Geometry
-from aspiration.history import History, MaxwellHistory, RateMonitor
-from aspiration.scales import Scales
+from aspiration.model.config import TIME_DEPENDENT_MODELS, Scene
+from aspiration.model.free_sphere import free_sphere_stretch_of
+from aspiration.model.geometry import Geometry
+from aspiration.model.history import History, MaxwellHistory, RateMonitor
+from aspiration.model.scales import Scales
 from forms.biphasic import Darcy, cell_size, total_first_piola
 from forms.contact import PenaltyContact, PipetteProfile, RoundedEdgeGap, free_surface_weight
 from forms.equilibrium import mixed_solid_work, stress_power
@@ -104,7 +104,7 @@ class AspirationProblem:
 
 
 def taylor_hood_space(mesh) -> fem.FunctionSpace:
-    """Q2/Q1 on quadrilaterals, P2/P1 on triangles: inf-sup stable for u-p (spec §2)."""
+    """Q2/Q1 on quadrilaterals, P2/P1 on triangles: inf-sup stable for u-p (docs/model.md §7)."""
     cell = mesh.basix_cell()
     quadratic = basix.ufl.element("Lagrange", cell, 2, shape=(2,))
     linear = basix.ufl.element("Lagrange", cell, 1)
@@ -175,7 +175,7 @@ def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
     residual = solid + contact_work + suction
     tension = scales.tension(scene.material.cortical_tension_N_per_m)
     anchor = None
-    if tension > 0:  # off (the spec's model): nothing reaches the forms
+    if tension > 0:  # off (the study's model): nothing reaches the forms
         # on the whole cell surface, touching the glass or not; a total traction for the biphasic cell
         residual += ufl.derivative(
             surface_energy(constant(tension), u, X, N) * geometry.ds_outer, w, ufl.TestFunction(W)
@@ -331,7 +331,7 @@ def build_history(scene: Scene, geometry: Geometry, F, constant) -> History | No
 
 
 def fluid_work(scene, geometry, darcy, history, contact, seal, knobs, F, p, q, x, X, N, constant):
-    """(S9) with the pressure conditions of spec §4, by Nitsche on the whole outer surface:
+    """(S9) with the pressure conditions of docs/model.md §4, by Nitsche on the whole outer surface:
     p = -dp on the lumen side of the seal, 0 on the bath side, no flux where the cell touches
     the pipette (the weight falls to 0 with the contact pressure). Returns the residual and the
     outward flux density that makes the discrete mass balance exact (q = 1 in the residual)."""

@@ -18,14 +18,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from aspiration.config import ConfigError, Pipette, parse_scene, read_text
-from aspiration.half_space import (
+from aspiration.io.outline import pipette_outline
+from aspiration.model.config import ConfigError, Pipette, parse_scene, read_text
+from aspiration.model.half_space import (
     WALL_FACTOR,
     sato_history_length_over_Rp,
     standard_linear_solid,
     theret_length_over_Rp,
 )
-from aspiration.outline import pipette_outline
 
 log = logging.getLogger("aspiration")
 
@@ -597,7 +597,7 @@ def _state_title(t: float, columns: dict[str, np.ndarray], summary: dict) -> str
 
 
 def _pipette_wall_um(summary: dict) -> np.ndarray:
-    """The wall section at r > 0 as a closed polygon (r, z) in um (aspiration.outline's shape),
+    """The wall section at r > 0 as a closed polygon (r, z) in um (aspiration.io.outline's shape),
     cut at a height far above any plot."""
     return np.array(pipette_outline(Pipette.model_validate(summary["inputs"]["pipette"]), 100.0))
 

@@ -1,9 +1,9 @@
 """The run: seat the cell under the tare, then follow the loading, one accepted state at a time.
 
 `AspirationRun` owns what every step shares: setting the knobs, the solve with its acceptance
-checks (aspiration.equilibrium), recording the state and committing the history. Seating is
-aspiration.seating; aspiration.protocol.follow_loading then continues equilibria in pressure
-(aspiration.continuation) or follows a time protocol.
+checks (aspiration.solve.equilibrium), recording the state and committing the history. Seating is
+aspiration.solve.seating; aspiration.solve.protocol.follow_loading then continues equilibria in pressure
+(aspiration.solve.continuation) or follows a time protocol.
 """
 
 from __future__ import annotations
@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 
 from mpi4py import MPI
 
-from aspiration.config import Scene
-from aspiration.equilibrium import Equilibrium
-from aspiration.newton import NewtonReport
-from aspiration.problem import AspirationProblem
-from aspiration.scales import Scales
-from aspiration.seating import SeatingFailed, seat
-from aspiration.signals import StopOnSignals, request_stop, stop_requested
-from aspiration.stepping import StepTooSmall
+from aspiration.model.config import Scene
+from aspiration.model.problem import AspirationProblem
+from aspiration.model.scales import Scales
+from aspiration.solve.equilibrium import Equilibrium
+from aspiration.solve.newton import NewtonReport
+from aspiration.solve.seating import SeatingFailed, seat
+from aspiration.solve.signals import StopOnSignals, request_stop, stop_requested
+from aspiration.solve.stepping import StepTooSmall
 
 log = logging.getLogger("aspiration")
 

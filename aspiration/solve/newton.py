@@ -32,7 +32,7 @@ from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from aspiration.config import NewtonSettings
+from aspiration.model.config import NewtonSettings
 
 # PETSc log events around our own assembly (make bench reads them with PCSetUp and KSPSolve)
 RESIDUAL_EVENT, JACOBIAN_EVENT = PETSc.Log.Event("NewtonResidual"), PETSc.Log.Event("NewtonJacobian")
