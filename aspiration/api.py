@@ -28,9 +28,9 @@ from aspiration.model.config import Scene, load_scene, parse_scene
 from aspiration.model.geometry import Geometry, build_geometry
 from aspiration.model.problem import AspirationProblem, build_problem
 from aspiration.model.scales import Scales
-from aspiration.solve.driver import AspirationRun, RunFailed, State, StopRequested
-from aspiration.solve.equilibrium import Equilibrium
-from aspiration.solve.protocol import follow_loading
+from aspiration.solver.driver import AspirationRun, RunFailed, State, StopRequested
+from aspiration.solver.equilibrium import Equilibrium
+from aspiration.solver.protocol import follow_loading
 
 __all__ = ["Simulation", "Solution", "State", "StopSolve", "solve"]
 

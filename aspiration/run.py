@@ -21,7 +21,7 @@ from aspiration.io.outputs import CsvLog, FieldLog, OutputField, make_directory,
 from aspiration.model.config import Hold, Ramp, Scene
 from aspiration.model.problem import AspirationProblem
 from aspiration.model.scales import Scales
-from aspiration.solve.driver import Equilibrium, State
+from aspiration.solver.driver import Equilibrium, State
 
 log = logging.getLogger("aspiration")
 

@@ -53,7 +53,7 @@ def test_mass_balance_volume_loss_is_the_integrated_outflow(tmp_path):
 
     scene = parse_scene(biphasic(K_CELL, [{"hold_s": 1.0}]))
     from aspiration.model.problem import build_problem
-    from aspiration.solve.quantities import VolumeChange
+    from aspiration.solver.quantities import VolumeChange
 
     volume = VolumeChange(build_problem(scene, build_geometry(scene))).reference_volume
     lost = (tare.volume_change - last.volume_change) * volume

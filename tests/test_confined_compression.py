@@ -17,7 +17,7 @@ from petsc4py import PETSc
 
 from aspiration.model.config import NewtonSettings
 from aspiration.model.problem import taylor_hood_space
-from aspiration.solve.newton import NewtonSolver
+from aspiration.solver.newton import NewtonSolver
 from forms.biphasic import Darcy, cell_size, total_first_piola
 from forms.equilibrium import stress_power
 from forms.kinematics import deformation_gradient, radius

@@ -1,5 +1,5 @@
 """The pure-Python controllers, in milliseconds: the load-step and time-step controllers
-(aspiration.solve.stepping) and the seal placement (aspiration.solve.equilibrium.seal_for_arc)."""
+(aspiration.solver.stepping) and the seal placement (aspiration.solver.equilibrium.seal_for_arc)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import math
 import pytest
 
 from aspiration.model.config import SteppingSettings, TimeSteppingSettings
-from aspiration.solve.equilibrium import seal_for_arc
-from aspiration.solve.stepping import StepController, StepTooSmall, TimeController
+from aspiration.solver.equilibrium import seal_for_arc
+from aspiration.solver.stepping import StepController, StepTooSmall, TimeController
 
 pytestmark = pytest.mark.fast
 

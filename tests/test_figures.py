@@ -5,6 +5,7 @@ limits (the reference study's finding, also checked to 0.5% in test_biphasic).""
 from __future__ import annotations
 
 import re
+import sys
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ def _make_figures_module():
 
     spec = importlib.util.spec_from_file_location("make_figures", ROOT / "docs" / "figures" / "make_figures.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
     spec.loader.exec_module(module)
     return module
 

@@ -92,3 +92,13 @@ def test_forms_and_meshes_import_nothing_of_the_application_or_of_each_other():
 def test_the_cycle_finder_finds_a_cycle():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_the_api_names_are_not_shadowed_by_subpackages():
+    """`aspiration.solve` must stay the function once aspiration.solver and the rest are loaded."""
+    import aspiration
+    import aspiration.api
+
+    subpackages = {p.name for p in (ROOT / "aspiration").iterdir() if (p / "__init__.py").exists()}
+    assert not subpackages & set(aspiration.__all__)
+    assert callable(aspiration.solve) and aspiration.solve.__module__ == "aspiration.api"

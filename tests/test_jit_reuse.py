@@ -21,7 +21,7 @@ from mpi4py import MPI
 from aspiration.model.config import parse_scene
 from aspiration.model.geometry import build_geometry
 from aspiration.model.problem import build_problem
-from aspiration.solve.equilibrium import Equilibrium
+from aspiration.solver.equilibrium import Equilibrium
 
 
 def compiled_modules(scene) -> list[str]:

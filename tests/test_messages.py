@@ -12,9 +12,9 @@ import pytest
 import yaml
 from conftest import EXAMPLES, scene_dict
 
-from aspiration import fit
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from aspiration.model.config import load_scene
+from aspiration.studies import fit
 
 
 def test_check_on_a_sweep_file_says_it_is_one(capsys):

@@ -21,7 +21,7 @@ from aspiration.api import solve
 from aspiration.model.config import parse_scene
 from aspiration.model.geometry import build_geometry
 from aspiration.model.problem import build_problem
-from aspiration.solve.quantities import TipDisplacement
+from aspiration.solver.quantities import TipDisplacement
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8, "loading__pressures_Pa": [60.0, 120.0]}
 

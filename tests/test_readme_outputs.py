@@ -16,7 +16,7 @@ from aspiration.model.geometry import build_geometry
 from aspiration.model.problem import build_problem
 from aspiration.model.scales import Scales
 from aspiration.run import output_fields
-from aspiration.solve.driver import Equilibrium
+from aspiration.solver.driver import Equilibrium
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8}
 PROTOCOL = {"loading__pressures_Pa": None, "loading__protocol": [{"ramp_to_Pa": 60.0, "over_s": 0.5}]}

@@ -26,7 +26,7 @@ from aspiration.model.free_sphere import free_sphere_stretch
 from aspiration.model.geometry import build_geometry
 from aspiration.model.problem import build_problem, taylor_hood_space
 from aspiration.model.scales import Scales
-from aspiration.solve.newton import NewtonSolver
+from aspiration.solver.newton import NewtonSolver
 from forms.equilibrium import mixed_solid_work
 from forms.kinematics import deformation_gradient
 from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young

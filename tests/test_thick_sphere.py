@@ -21,7 +21,7 @@ from petsc4py import PETSc
 
 from aspiration.model.config import NewtonSettings
 from aspiration.model.problem import taylor_hood_space
-from aspiration.solve.newton import NewtonSolver
+from aspiration.solver.newton import NewtonSolver
 from forms.equilibrium import mixed_solid_work
 from forms.kinematics import deformation_gradient
 from forms.neo_hookean import NeoHookean

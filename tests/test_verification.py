@@ -53,8 +53,8 @@ def _solved(pressures_Pa, **changes):
     """The run object of the example after continuing through pressures_Pa (no files)."""
     from aspiration.model.geometry import build_geometry
     from aspiration.model.problem import build_problem
-    from aspiration.solve.driver import AspirationRun, Equilibrium
-    from aspiration.solve.protocol import follow_loading
+    from aspiration.solver.driver import AspirationRun, Equilibrium
+    from aspiration.solver.protocol import follow_loading
 
     scene = parse_scene(scene_dict(output__fields=False, loading__pressures_Pa=pressures_Pa, **changes))
     problem = build_problem(scene, build_geometry(scene))

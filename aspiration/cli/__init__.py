@@ -134,7 +134,7 @@ def _plot(results: Path, field: str | None = None, times: list[float] | None = N
 def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
     from aspiration.io.outputs import OutputError
     from aspiration.run import OutputExists, run_scene
-    from aspiration.solve.driver import StopOnSignals
+    from aspiration.solver.driver import StopOnSignals
 
     try:
         with StopOnSignals():  # Ctrl-C or SIGTERM: finish the current state, write, exit

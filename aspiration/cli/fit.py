@@ -10,7 +10,7 @@ from mpi4py import MPI
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, report_error, say
 from aspiration.io.outputs import OutputError, make_directory
 from aspiration.model.config import ConfigError, Scene, load_scene
-from aspiration.solve.signals import StopOnSignals
+from aspiration.solver.signals import StopOnSignals
 from aspiration.studies.fit import (
     RESULT_FILES,
     DataError,

@@ -275,7 +275,7 @@ class MeshSettings(Strict):
 
 
 class NewtonSettings(Strict):
-    """Damped Newton (aspiration.solve.newton): converged when the residual norm falls below
+    """Damped Newton (aspiration.solver.newton): converged when the residual norm falls below
     max(rtol x its first value, atol); max_iterations is a safeguard, not a target."""
 
     rtol: Positive = 1e-9

@@ -50,7 +50,7 @@ from aspiration.model.config import (
 )
 from aspiration.model.scales import Scales
 from aspiration.run import creep_summary, output_fields, run_scene, state_row
-from aspiration.solve.driver import StopOnSignals
+from aspiration.solver.driver import StopOnSignals
 
 log = logging.getLogger("aspiration")
 # Every group leader reports its own scenes; the "aspiration" logger speaks on rank 0 only.

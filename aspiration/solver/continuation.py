@@ -1,6 +1,6 @@
 """Equilibria: the suction is continued toward each requested pressure at frozen time.
 
-`StepController` (aspiration.solve.stepping) proposes the increment in dp/E from the Newton effort of
+`StepController` (aspiration.solver.stepping) proposes the increment in dp/E from the Newton effort of
 the last steps, cuts back after a failure and never steps past a requested pressure. Pressures
 may come in any order: a decreasing target is continued downward (unloading).
 """
@@ -10,11 +10,11 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from aspiration.solve.newton import newton_effort
-from aspiration.solve.stepping import StepController
+from aspiration.solver.newton import newton_effort
+from aspiration.solver.stepping import StepController
 
 if TYPE_CHECKING:
-    from aspiration.solve.driver import AspirationRun
+    from aspiration.solver.driver import AspirationRun
 
 
 def continue_through(run: AspirationRun, pressures_Pa: list[float]) -> None:

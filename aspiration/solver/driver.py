@@ -1,9 +1,9 @@
 """The run: seat the cell under the tare, then follow the loading, one accepted state at a time.
 
 `AspirationRun` owns what every step shares: setting the knobs, the solve with its acceptance
-checks (aspiration.solve.equilibrium), recording the state and committing the history. Seating is
-aspiration.solve.seating; aspiration.solve.protocol.follow_loading then continues equilibria in pressure
-(aspiration.solve.continuation) or follows a time protocol.
+checks (aspiration.solver.equilibrium), recording the state and committing the history. Seating is
+aspiration.solver.seating; aspiration.solver.protocol.follow_loading then continues equilibria in pressure
+(aspiration.solver.continuation) or follows a time protocol.
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ from mpi4py import MPI
 from aspiration.model.config import Scene
 from aspiration.model.problem import AspirationProblem
 from aspiration.model.scales import Scales
-from aspiration.solve.equilibrium import Equilibrium
-from aspiration.solve.newton import NewtonReport
-from aspiration.solve.seating import SeatingFailed, seat
-from aspiration.solve.signals import StopOnSignals, request_stop, stop_requested
-from aspiration.solve.stepping import StepTooSmall
+from aspiration.solver.equilibrium import Equilibrium
+from aspiration.solver.newton import NewtonReport
+from aspiration.solver.seating import SeatingFailed, seat
+from aspiration.solver.signals import StopOnSignals, request_stop, stop_requested
+from aspiration.solver.stepping import StepTooSmall
 
 log = logging.getLogger("aspiration")
 

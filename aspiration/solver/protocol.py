@@ -14,12 +14,12 @@ import math
 from typing import TYPE_CHECKING
 
 from aspiration.model.config import Ramp
-from aspiration.solve.continuation import continue_through, continue_to
-from aspiration.solve.newton import newton_effort
-from aspiration.solve.stepping import StepController, TimeController
+from aspiration.solver.continuation import continue_through, continue_to
+from aspiration.solver.newton import newton_effort
+from aspiration.solver.stepping import StepController, TimeController
 
 if TYPE_CHECKING:
-    from aspiration.solve.driver import AspirationRun
+    from aspiration.solver.driver import AspirationRun
 
 
 def follow_loading(run: AspirationRun) -> None:

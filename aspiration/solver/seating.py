@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 
 from aspiration.model.scales import Scales
-from aspiration.solve.equilibrium import Equilibrium
-from aspiration.solve.newton import NewtonReport
+from aspiration.solver.equilibrium import Equilibrium
+from aspiration.solver.newton import NewtonReport
 
 MIN_RUNG_RATIO = 1.05  # a failed rung is split down to this ratio before seating gives up
 

@@ -24,8 +24,8 @@ from dataclasses import replace
 
 from aspiration.model.config import Scene
 from aspiration.model.problem import AspirationProblem
-from aspiration.solve.newton import NewtonReport, NewtonSolver
-from aspiration.solve.quantities import (
+from aspiration.solver.newton import NewtonReport, NewtonSolver
+from aspiration.solver.quantities import (
     ContactState,
     FluidOutflow,
     MaxStretch,
