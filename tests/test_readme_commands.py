@@ -131,7 +131,7 @@ def test_every_readme_command_runs_as_written(checkout):
 @pytest.mark.fast  # the one small scene of make test-fast
 def test_the_readme_python_api_example_runs_as_written(checkout):
     blocks = FENCED_PYTHON.findall((ROOT / "README.md").read_text())
-    assert blocks and "aspiration.solver" in blocks[0]
+    assert blocks and "aspiration.solve(" in blocks[0]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     done = subprocess.run(
         [str(ROOT / ".venv" / "bin" / "python"), "-c", blocks[0]],
