@@ -106,6 +106,7 @@ def state_row(state: State, scales: Scales) -> dict:
         "seal_radius_um": scales.to_um(state.seal_radius),
         "volume_change": state.volume_change,
         "max_stretch": state.max_stretch,
+        "min_volume_ratio": state.min_volume_ratio,
         "fluid_outflow_um3_per_s": volume_um3 * state.fluid_outflow if fluid else None,
         "fluid_expelled_um3": volume_um3 * state.fluid_expelled if fluid else None,
     }

@@ -31,6 +31,7 @@ CSV_COLUMNS = (
     "seal_radius_um",
     "volume_change",
     "max_stretch",
+    "min_volume_ratio",
     "fluid_outflow_um3_per_s",
     "fluid_expelled_um3",
 )

@@ -28,6 +28,10 @@ log = logging.getLogger("aspiration")
 __all__ = ["AspirationRun", "Equilibrium", "RunFailed", "State", "StopOnSignals", "StopRequested", "request_stop"]
 
 
+# below this volume ratio a stop is (S4) letting the lip crush material (docs/robustness.md)
+CRUSHED_J = 0.05
+
+
 class RunFailed(RuntimeError):
     """The continuation stopped; str() names the state reached."""
 
@@ -49,6 +53,7 @@ class State:
     seal_radius: float
     volume_change: float
     max_stretch: float
+    min_volume_ratio: float  # the smallest J anywhere in the cell
     newton: tuple[NewtonReport, ...] = field(repr=False, default=())
     time: float | None = None  # protocol time (s); None in equilibrium runs
     fluid_outflow: float | None = None  # biphasic: volume / s leaving through the surface (Rp^3 / s, 2 pi dropped)
@@ -126,9 +131,20 @@ class AspirationRun:
         except StepTooSmall as exc:
             raise RunFailed(
                 f"continuation stopped at {where} (L/Rp = {self.states[-1].length:.4g}) on the way to {goal}: "
-                f"{exc} (last Newton: {reports[-1].reason})"
+                f"{exc} (last Newton: {reports[-1].reason}){self._crushed()}"
             ) from None
         log.debug("step from %s failed (%s): cut to %.3g", where, reports[-1].reason, controller.increment)
+
+    def _crushed(self) -> str:
+        """What a stop means when the lip has squeezed material nearly flat under (S4)."""
+        last, volumetric = self.states[-1], self.scene.material.volumetric
+        if last.min_volume_ratio >= CRUSHED_J or volumetric != "quadratic":
+            return ""
+        return (
+            f"; the lip squeezes the cell to J = {last.min_volume_ratio:.2g} there: (S4)'s quadratic volumetric "
+            "energy lets it crush material (its pressure stays below kappa as J -> 0), a limit of the model; "
+            "material.volumetric: log resists it (docs/robustness.md)"
+        )
 
     def record(self, reports: list[NewtonReport], requested: bool) -> State:
         eq = self.eq
@@ -148,6 +164,7 @@ class AspirationRun:
             seal_radius=eq.seal_radius(),
             volume_change=eq.volume(),
             max_stretch=eq.stretch(),
+            min_volume_ratio=eq.squeeze(),
             newton=tuple(reports),
             time=self.time,
             fluid_outflow=outflow,

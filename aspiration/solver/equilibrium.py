@@ -29,6 +29,7 @@ from aspiration.solver.quantities import (
     ContactState,
     FluidOutflow,
     MaxStretch,
+    SmallestVolumeRatio,
     SurfaceFolds,
     TipDisplacement,
     VolumeChange,
@@ -81,6 +82,7 @@ class Equilibrium:
         self.tip = TipDisplacement(problem)
         self.volume = VolumeChange(problem)
         self.stretch = MaxStretch(problem)
+        self.squeeze = SmallestVolumeRatio(problem)
         self.outflow = FluidOutflow(problem) if problem.fluid_outflow is not None else None
         self.max_penetration = scene.solver.contact.max_penetration_over_Rp
         self.sealed = scene.solver.contact.sealed_over_suction

@@ -232,3 +232,18 @@ class MaxStretch:
         values = self.field.update().x.array
         owned = values[: self.field.function.function_space.dofmap.index_map.size_local]
         return global_max(self.problem.geometry.mesh.comm, owned)
+
+
+@dataclass
+class SmallestVolumeRatio:
+    """The smallest J = det F anywhere in the cell (nodal values): how hard the lip squeezes."""
+
+    problem: AspirationProblem
+
+    def __post_init__(self):
+        self.field = NodalField.of(ufl.det(self.problem.deformation_gradient), self.problem, "volume_ratio")
+
+    def __call__(self) -> float:
+        values = self.field.update().x.array
+        owned = values[: self.field.function.function_space.dofmap.index_map.size_local]
+        return global_min(self.problem.geometry.mesh.comm, owned)

@@ -74,6 +74,7 @@ Quantity = Literal[
     "seal_radius_um",
     "volume_change",
     "max_stretch",
+    "min_volume_ratio",
     "fluid_outflow_um3_per_s",
     "fluid_expelled_um3",
 ]

@@ -143,3 +143,28 @@ def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
         check_physics(result.states[: first + 1], None, max_penetration)
     if name == "release after a long hold" and result.status == "completed":
         assert result.states[-1].length < 0.05  # recovers (Rp)
+
+
+# E 260 Pa, nu 0.3, Dc 10 um: the soft, compressible, small cell of the envelope, pulled to 280 Pa
+CRUSHED = dict(
+    material={"model": "neo-hookean", "youngs_modulus_Pa": 260.0, "poissons_ratio": 0.3},
+    cell__diameter_um=10.0,
+    loading__pressures_Pa=[140.0, 280.0],
+    output__fields=False,
+)
+
+
+@pytest.mark.hard
+@pytest.mark.ci
+def test_a_stop_where_the_lip_crushes_the_cell_says_it_is_the_models_limit(tmp_path):
+    """(S4)'s volumetric pressure is bounded by kappa, so the lip can squeeze material flat: this
+    scene stops at 273.5 Pa on every mesh tried (docs/robustness.md) with J = 0.02 under the lip.
+    The run says so; the log volumetric energy, whose pressure grows without bound, completes."""
+    quadratic = run_scene(parse_scene(scene_dict(**CRUSHED)), tmp_path / "quadratic")
+    check_clean_stop(quadratic, tmp_path / "quadratic")
+    assert quadratic.states[-1].min_volume_ratio < 0.05
+    assert "a limit of the model" in quadratic.message and "material.volumetric: log" in quadratic.message
+    crushed = dict(CRUSHED, material={**CRUSHED["material"], "volumetric": "log"})
+    log = run_scene(parse_scene(scene_dict(**crushed)), tmp_path / "log")
+    assert log.status == "completed", log.message
+    assert min(s.min_volume_ratio for s in log.states) > 0.1
