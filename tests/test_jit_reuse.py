@@ -10,9 +10,10 @@ instead of a Constant does the same for every new cell size.
 from __future__ import annotations
 
 import copy
-import hashlib
+from pathlib import Path
 
 import dolfinx.fem as fem
+import dolfinx.jit
 import pytest
 import yaml
 from conftest import EXAMPLES
@@ -24,24 +25,15 @@ from aspiration.model.problem import build_problem
 from aspiration.solver.equilibrium import Equilibrium
 
 
-def compiled_modules(scene) -> list[str]:
-    """The compiled module of every form and expression the equilibrium solver assembles."""
+def compiled_libraries() -> set[str]:
+    """The compiled form and expression libraries in the JIT cache."""
+    return {p.name for p in Path(dolfinx.jit.get_options()["cache_dir"]).glob("libffcx_*.so")}
+
+
+def build(scene) -> None:
+    """Every form and expression the equilibrium solver assembles, JIT-compiled or loaded."""
     problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
-    eq = Equilibrium(problem, scene)
-    forms = [
-        eq.loading.residual_form,
-        eq.loading.jacobian_form,
-        eq.seating.residual_form,
-        eq.seating.jacobian_form,
-        *eq.volume._forms,
-    ]
-    expressions = [
-        eq.contact.pressure_expression,
-        eq.contact._expression,
-        eq.folds._expression,
-        eq.stretch.field.expression,
-    ]
-    return [hashlib.sha1(str(f.code).encode()).hexdigest() for f in [*forms, *expressions]]
+    Equilibrium(problem, scene)
 
 
 @pytest.mark.parametrize("example", ["elastic.yaml", "creep.yaml", "biphasic.yaml"])
@@ -49,10 +41,14 @@ def test_the_same_scene_compiles_to_the_same_modules_after_many_constants(exampl
     data = yaml.safe_load((EXAMPLES / example).read_text())
     data.setdefault("mesh", {}).update(mouth_size_over_Rp=0.2, bulk_size_over_Rp=0.8)
     scene = parse_scene(data)
-    first = compiled_modules(scene)
+    build(scene)  # compiles what the cache does not hold yet
+    compiled = compiled_libraries()
     mesh = build_geometry(scene, MPI.COMM_SELF).mesh
-    _ = [fem.Constant(mesh, 0.0) for _ in range(150)]  # global counts cross a digit boundary
-    assert compiled_modules(scene) == first
+    for extra in (5, 50, 500, 5000):  # the global counts cross digit boundaries at different places
+        _ = [fem.Constant(mesh, 0.0) for _ in range(extra)]
+        build(scene)
+        assert compiled_libraries() == compiled
     bigger = copy.deepcopy(data)
     bigger["cell"]["diameter_um"] *= 1.3
-    assert compiled_modules(parse_scene(bigger)) == first  # numbers enter as Constants or via the mesh
+    build(parse_scene(bigger))
+    assert compiled_libraries() == compiled  # numbers enter as Constants or via the mesh

@@ -111,89 +111,193 @@ def taylor_hood_space(mesh) -> fem.FunctionSpace:
     return fem.functionspace(mesh, basix.ufl.mixed_element([quadratic, linear]))
 
 
+@dataclass
+class Parts:
+    """What every residual term is built from, built once: the scene's numbers as Constants on
+    the mesh, the unknowns and their kinematics, the knobs, the contact, the seal and the
+    history. Each *_term below adds one physical ingredient to the residual."""
+
+    scene: Scene
+    geometry: Geometry
+    W: fem.FunctionSpace
+    w: fem.Function
+    knobs: Knobs
+    material: MixedSolid
+    contact: PenaltyContact
+    seal: Seal
+    history: History | None
+
+    def constant(self, value: float) -> fem.Constant:
+        return fem.Constant(self.geometry.mesh, PETSc.ScalarType(value))
+
+    @property
+    def X(self):
+        return ufl.SpatialCoordinate(self.geometry.mesh)
+
+    @property
+    def u(self):
+        return ufl.split(self.w)[0]
+
+    @property
+    def p(self):
+        return ufl.split(self.w)[1]
+
+    @property
+    def tests(self):
+        return ufl.TestFunctions(self.W)
+
+    @property
+    def F(self):
+        return deformation_gradient(self.u, self.X)
+
+    @property
+    def x(self):
+        return current_position(self.u, self.X)
+
+    @property
+    def N(self):
+        return ufl.FacetNormal(self.geometry.mesh)
+
+    def variation(self, energy) -> ufl.Form:
+        """The residual of an energy (a form) in the mixed unknown."""
+        return ufl.derivative(energy, self.w, ufl.TestFunction(self.W))
+
+
 def build_problem(scene: Scene, geometry: Geometry) -> AspirationProblem:
-    mesh = geometry.mesh
-    scales = Scales.of(scene)
+    parts = _parts(scene, geometry)
+    darcy = None
+    if scene.material.model == "biphasic":
+        darcy = Darcy(parts.constant(permeability(scene)), parts.history.dt)
+    residual = solid_term(parts, fluid=darcy is not None) + contact_term(parts) + suction_term(parts)
+    outflow = None
+    if darcy is not None:
+        fluid, outflow = fluid_term(parts, darcy)
+        residual += fluid
+    anchor = None
+    if scene.material.cortical_tension_N_per_m > 0:  # off (the study's model): nothing reaches the forms
+        tension, anchor = tension_term(parts, fluid=darcy is not None)
+        residual += tension
+    seating = residual + spring_term(parts, anchor)
+    return AspirationProblem(
+        geometry, parts.W, parts.w, parts.knobs, parts.material, parts.contact, parts.seal, residual, seating,
+        axis_condition(parts), parts.history, darcy, outflow,
+    )  # fmt: skip
+
+
+def _parts(scene: Scene, geometry: Geometry) -> Parts:
+    mesh, scales = geometry.mesh, Scales.of(scene)
 
     def constant(value: float) -> fem.Constant:
         return fem.Constant(mesh, PETSc.ScalarType(value))
 
     W = taylor_hood_space(mesh)
     w = fem.Function(W, name="state")
-    u, p = ufl.split(w)
-    v, q = ufl.TestFunctions(W)
-    X = ufl.SpatialCoordinate(mesh)
-    R = radius(X)
-    F = deformation_gradient(u, X)
-    x = current_position(u, X)
-    N = ufl.FacetNormal(mesh)
-
-    material = solid_of(scene.material, constant)
-    contact_cfg = scene.solver.contact
     knobs = Knobs(
         suction=constant(0.0),
         spring=constant(0.0),
         seal_angle=constant(0.0),
         seal_half_width=constant(math.radians(scene.solver.seal.half_width_deg)),
     )
-    profile = pipette_profile(geometry.wall, constant)
+    contact_cfg = scene.solver.contact
     stiffness = constant(contact_cfg.penalty_factor) / cell_size_field(mesh)
-    contact = PenaltyContact(profile, stiffness, constant(scales.from_E(contact_cfg.smoothing_band_E)))
+    contact = PenaltyContact(
+        pipette_profile(geometry.wall, constant), stiffness, constant(scales.from_E(contact_cfg.smoothing_band_E))
+    )
     centre = geometry.fillet_centre
     seal = Seal((constant(centre[0]), constant(centre[1])), knobs.seal_angle, knobs.seal_half_width)
     # the seal starts where the undeformed sphere touches the fillet
-    knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, geometry.placement.touch_point)
-
-    dx, ds_contact = geometry.dx, geometry.ds_contact
-    # the suction acts on the free lumen-side surface; where the cell is pressed on the glass harder
-    # than the suction pulls, the glass carries the whole normal traction (the ramp's band keeps
-    # the fade finite at a small tare)
-    band = contact.smoothing
-    free = free_surface_weight(contact.pressure(x), constant(contact_cfg.sealed_over_suction) * knobs.suction + band)
-    suction = suction_work(knobs.suction, seal, x, F, v, X, N, free) * ds_contact
+    knobs.seal_angle.value = angle_of_point(centre, geometry.placement.touch_point)
+    F = deformation_gradient(ufl.split(w)[0], ufl.SpatialCoordinate(mesh))
     history = build_history(scene, geometry, F, constant)
-    maxwell_piola = None
-    if history is not None and history.maxwell is not None:
-        maxwell_piola = history.maxwell.mode.first_piola(maxwell_pullback(history, F), F)
-    darcy = None
-    if scene.material.model == "biphasic":
-        # (S8): the skeleton's (S4) as a displacement-only solid, minus the fluid pressure p
-        darcy = Darcy(constant(permeability(scene)), history.dt)
-        skeleton = material.compressible_first_piola(F)
-        if maxwell_piola is not None:
-            skeleton = skeleton + maxwell_piola
-        solid_piola = total_first_piola(skeleton, F, p)
-        mass, outflow = fluid_work(scene, geometry, darcy, history, contact, seal, knobs, F, p, q, x, X, N, constant)
-        solid = stress_power(solid_piola, v, X) * dx + mass
-    else:
-        outflow = None
-        # the variation of the mixed energy: (S4)/(S5) in u and the constraint in p, (S6) if viscous
-        solid = mixed_solid_work(material, F, p, v, q, X) * dx
-        if maxwell_piola is not None:
-            solid += stress_power(maxwell_piola, v, X) * dx
-    contact_work = ufl.derivative(contact.energy(x) * R * ds_contact, w, ufl.TestFunction(W))
-    residual = solid + contact_work + suction
-    tension = scales.tension(scene.material.cortical_tension_N_per_m)
-    anchor = None
-    if tension > 0:  # off (the study's model): nothing reaches the forms
-        # on the whole cell surface, touching the glass or not; a total traction for the biphasic cell
-        residual += ufl.derivative(
-            surface_energy(constant(tension), u, X, N) * geometry.ds_outer, w, ufl.TestFunction(W)
-        )
-        start = shrunk_start(w, geometry, free_sphere_stretch_of(scene), tension, fluid=darcy is not None)
-        knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, start.touch_point)
-        anchor = (constant(start.stretch) - 1) * X[1] + constant(start.shift)  # the spring holds the start
-    spring = ufl.derivative(
-        axial_spring_energy(knobs.spring, u, anchor) * R * geometry.ds_outer, w, ufl.TestFunction(W)
-    )
+    return Parts(scene, geometry, W, w, knobs, solid_of(scene.material, constant), contact, seal, history)
 
-    axis = geometry.facet_tags.find(int(Tags.AXIS))
-    radial = W.sub(0).sub(0)
-    axis_dofs = fem.locate_dofs_topological(radial, mesh.topology.dim - 1, axis)
-    bcs = [fem.dirichletbc(PETSc.ScalarType(0.0), axis_dofs, radial)]
-    return AspirationProblem(
-        geometry, W, w, knobs, material, contact, seal, residual, residual + spring, bcs, history, darcy, outflow
+
+def solid_term(parts: Parts, *, fluid: bool) -> ufl.Form:
+    """The solid's stress power: the mixed u-p energy's variation ((S4)/(S5) in u, the constraint
+    in p), or for the biphasic cell (S8), the skeleton as a displacement-only solid minus the
+    fluid pressure p; plus the Maxwell mode's stress (S6) when there is one."""
+    F, (v, q), X, dx = parts.F, parts.tests, parts.X, parts.geometry.dx
+    maxwell = None
+    if parts.history is not None and parts.history.maxwell is not None:
+        maxwell = parts.history.maxwell.mode.first_piola(maxwell_pullback(parts.history, F), F)
+    if fluid:
+        skeleton = parts.material.compressible_first_piola(F)
+        if maxwell is not None:
+            skeleton = skeleton + maxwell
+        return stress_power(total_first_piola(skeleton, F, parts.p), v, X) * dx
+    solid = mixed_solid_work(parts.material, F, parts.p, v, q, X) * dx
+    if maxwell is not None:
+        solid += stress_power(maxwell, v, X) * dx
+    return solid
+
+
+def contact_term(parts: Parts) -> ufl.Form:
+    """The penalty's energy on the candidate surface, varied."""
+    return parts.variation(parts.contact.energy(parts.x) * radius(parts.X) * parts.geometry.ds_contact)
+
+
+def suction_term(parts: Parts) -> ufl.Form:
+    """The suction on the free lumen-side surface: where the cell is pressed on the glass harder
+    than the suction pulls, the glass carries the whole normal traction (the ramp's band keeps
+    the fade finite at a small tare)."""
+    knobs, contact, x = parts.knobs, parts.contact, parts.x
+    sealed = parts.constant(parts.scene.solver.contact.sealed_over_suction) * knobs.suction + contact.smoothing
+    free = free_surface_weight(contact.pressure(x), sealed)
+    v, _ = parts.tests
+    return suction_work(knobs.suction, parts.seal, x, parts.F, v, parts.X, parts.N, free) * parts.geometry.ds_contact
+
+
+def fluid_term(parts: Parts, darcy: Darcy) -> tuple[ufl.Form, ufl.core.expr.Expr]:
+    """(S9) with the pressure conditions of docs/model.md §4, by Nitsche on the whole outer surface:
+    p = -dp on the lumen side of the seal, 0 on the bath side, no flux where the cell touches
+    the pipette (the weight falls to 0 with the contact pressure). Returns the residual and the
+    outward flux density that makes the discrete mass balance exact (q = 1 in the residual)."""
+    scene, geometry, history = parts.scene, parts.geometry, parts.history
+    F, p, X, N, x = parts.F, parts.p, parts.X, parts.N, parts.x
+    _, q = parts.tests
+    F_old = deformation_gradient(history.previous_displacement, X)
+    penalty = scene.solver.darcy.nitsche_penalty * darcy.permeability / cell_size(geometry.mesh)
+    onset = parts.constant(Scales.of(scene).from_E(scene.solver.darcy.contact_onset_E))
+    weight = free_surface_weight(parts.contact.pressure(x), onset)
+    lumen = scene.solver.darcy.lumen_pressure == "pipette"
+    target = -parts.knobs.suction * parts.seal.lumen_indicator(x) if lumen else 0.0
+    # Row scaling dt / (1 + dt k) keeps the p-equations O(1) from undrained (dt k << 1: they
+    # read J - J_n + dt k div grad p) to drained (dt k >> 1: div grad p + ...); it does not
+    # change the solution, only the conditioning and what Newton's tolerance measures.
+    scale = history.dt / (1 + history.dt * darcy.permeability)
+    residual = scale * (
+        darcy.mass_balance(F, F_old, p, q, X) * geometry.dx
+        + darcy.nitsche_pressure(F, p, q, target, weight, penalty, N, X) * geometry.ds_outer
     )
+    return residual, darcy.nitsche_pressure(F, p, 1.0, target, weight, penalty, N, X)
+
+
+def tension_term(parts: Parts, *, fluid: bool) -> tuple[ufl.Form, ufl.core.expr.Expr]:
+    """The cortical tension on the whole cell surface, touching the glass or not (a total
+    traction for the biphasic cell). Seating then starts from the free sphere's exact shrink;
+    returns the term and the anchor the seating spring holds the cell at."""
+    scene, geometry, X = parts.scene, parts.geometry, parts.X
+    tension = Scales.of(scene).tension(scene.material.cortical_tension_N_per_m)
+    term = parts.variation(surface_energy(parts.constant(tension), parts.u, X, parts.N) * geometry.ds_outer)
+    start = shrunk_start(parts.w, geometry, free_sphere_stretch_of(scene), tension, fluid=fluid)
+    parts.knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, start.touch_point)
+    anchor = (parts.constant(start.stretch) - 1) * X[1] + parts.constant(start.shift)
+    return term, anchor
+
+
+def spring_term(parts: Parts, anchor) -> ufl.Form:
+    """The seating spring on the whole surface, holding the cell at anchor (its start if None)."""
+    energy = axial_spring_energy(parts.knobs.spring, parts.u, anchor) * radius(parts.X) * parts.geometry.ds_outer
+    return parts.variation(energy)
+
+
+def axis_condition(parts: Parts) -> list:
+    """u_r = 0 on the axis."""
+    mesh = parts.geometry.mesh
+    axis = parts.geometry.facet_tags.find(int(Tags.AXIS))
+    radial = parts.W.sub(0).sub(0)
+    axis_dofs = fem.locate_dofs_topological(radial, mesh.topology.dim - 1, axis)
+    return [fem.dirichletbc(PETSc.ScalarType(0.0), axis_dofs, radial)]
 
 
 # each solid model with G = 1 (stresses in units of G); the viscoelastic and biphasic models'
@@ -328,24 +432,3 @@ def build_history(scene: Scene, geometry: Geometry, F, constant) -> History | No
             )
         )
     return history
-
-
-def fluid_work(scene, geometry, darcy, history, contact, seal, knobs, F, p, q, x, X, N, constant):
-    """(S9) with the pressure conditions of docs/model.md §4, by Nitsche on the whole outer surface:
-    p = -dp on the lumen side of the seal, 0 on the bath side, no flux where the cell touches
-    the pipette (the weight falls to 0 with the contact pressure). Returns the residual and the
-    outward flux density that makes the discrete mass balance exact (q = 1 in the residual)."""
-    F_old = deformation_gradient(history.previous_displacement, X)
-    penalty = scene.solver.darcy.nitsche_penalty * darcy.permeability / cell_size(geometry.mesh)
-    onset = constant(Scales.of(scene).from_E(scene.solver.darcy.contact_onset_E))
-    weight = free_surface_weight(contact.pressure(x), onset)
-    target = -knobs.suction * seal.lumen_indicator(x) if scene.solver.darcy.lumen_pressure == "pipette" else 0.0
-    # Row scaling dt / (1 + dt k) keeps the p-equations O(1) from undrained (dt k << 1: they
-    # read J - J_n + dt k div grad p) to drained (dt k >> 1: div grad p + ...); it does not
-    # change the solution, only the conditioning and what Newton's tolerance measures.
-    scale = history.dt / (1 + history.dt * darcy.permeability)
-    residual = scale * (
-        darcy.mass_balance(F, F_old, p, q, X) * geometry.dx
-        + darcy.nitsche_pressure(F, p, q, target, weight, penalty, N, X) * geometry.ds_outer
-    )
-    return residual, darcy.nitsche_pressure(F, p, 1.0, target, weight, penalty, N, X)
