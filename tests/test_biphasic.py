@@ -139,7 +139,7 @@ def test_near_undrained_pressure_is_smooth_near_the_seal(tmp_path):
     falls: no more than 3 swings above 2% of its range (the undershoots at the two ends of the
     contact arc are the contact pressure's own), where a spurious checkerboard gives one per
     vertex."""
-    from aspiration.post.plots import read_fields
+    from aspiration.io.results import read_fields
 
     data = biphasic(
         1e-20,

@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 
 import aspiration.post.plots as plots
 from aspiration.cli import EXIT_FAILED, EXIT_OK, main
+from aspiration.io.results import read_fields, read_results
 from aspiration.model.config import parse_scene
 from aspiration.model.half_space import (
     AVERAGE_CELL,
@@ -221,7 +222,7 @@ def test_a_run_cut_short_writes_its_last_state_and_says_so(stopped, monkeypatch)
     last = float(rows[-1]["time_s"])
     assert summary["field_times"][-1] == pytest.approx(last)
     assert pyvista.PVDReader(str(stopped / "fields.pvd")).time_values[-1] == pytest.approx(last)
-    assert plots.read_fields(stopped, summary).times[-1] == pytest.approx(last)
+    assert read_fields(stopped, summary).times[-1] == pytest.approx(last)
     figures = _figures_drawn(monkeypatch)
     assert main(["plot", str(stopped)]) == EXIT_OK
     for figure in figures:  # length.png and shapes.png
@@ -234,6 +235,6 @@ def test_an_equilibrium_run_cut_short_writes_its_last_state_at_k_plus_a_half(tmp
     assert code == EXIT_FAILED
     summary = json.loads((out / "summary.json").read_text())
     assert summary["field_times"] == [0.0, 1.0, 1.5]  # the tare, 60 Pa, then the last state on the way
-    columns, _ = plots.read_results(out)
-    title = plots._state_title(1.5, *plots.read_results(out))
+    columns, _ = read_results(out)
+    title = plots._state_title(1.5, *read_results(out))
     assert title.startswith(f"suction {columns['pressure_Pa'][-1]:g} Pa")  # the last row, not a requested one

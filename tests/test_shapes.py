@@ -12,8 +12,9 @@ from PIL import Image
 
 import aspiration.post.plots as plots
 from aspiration.cli import EXIT_BAD_INPUT, main
+from aspiration.io.results import read_fields, read_results
 from aspiration.model.config import parse_scene
-from aspiration.post.plots import default_times, read_fields, read_results
+from aspiration.post.plots import default_times
 from aspiration.run import run_scene
 
 COARSE = {"mesh__mouth_size_over_Rp": 0.1, "mesh__bulk_size_over_Rp": 0.8}

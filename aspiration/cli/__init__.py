@@ -107,7 +107,8 @@ def _plot(results: Path, field: str | None = None, times: list[float] | None = N
     --times asked for the shapes: then that is an error."""
     from mpi4py import MPI
 
-    from aspiration.post.plots import NoFields, ResultsError, draw_shapes, plan_shapes, plot_length, read_results
+    from aspiration.io.results import NoFields, ResultsError, read_results
+    from aspiration.post.plots import draw_shapes, plan_shapes, plot_length
 
     if MPI.COMM_WORLD.rank != 0:
         return EXIT_OK
