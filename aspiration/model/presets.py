@@ -4,11 +4,12 @@ A preset fills in the mesh and time-tolerance keys a scene does not set itself; 
 scene sets win. The values are the cheapest settings that `make bench` (docs/benchmarks.md)
 showed to meet each target on the examples:
 
-- fast, 2%: the default mesh (P2/P1 triangles at mouth 0.1 Rp do not finish the elastic
-  example to dp/E ~ 1), time tolerances 4x looser than the default;
-- default, 0.5%: the schema's defaults, P2/P1 triangles at mouth 0.07 Rp (on the bench's Pareto
-  front; Q2/Q1 quads at 0.05 Rp are as accurate at about twice the time) and the default time
-  tolerances;
+- fast, 2%: P2/P1 triangles at mouth 0.1 Rp (0.5% on the elastic example at half the default's
+  time), time tolerances 4x looser than the default;
+- default, 0.5%: the schema's defaults, P2/P1 triangles at mouth 0.07 Rp (0.2% on the elastic
+  example; the bench now finds Q2/Q1 quads at 0.07 Rp as accurate at two thirds of the time, but
+  the hard cases and the envelope of docs/robustness.md are measured on these triangles) and the
+  default time tolerances;
 - reference, 0.05%: P2/P1 triangles, mouth 0.025 Rp, time tolerances 64x tighter.
 """
 
@@ -21,7 +22,7 @@ TARGETS = {"fast": 2e-2, "default": 5e-3, "reference": 5e-4}  # relative error o
 
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "fast": {
-        "mesh": {},
+        "mesh": {"mouth_size_over_Rp": 0.1, "bulk_size_over_Rp": 1.0},
         "time_stepping": {"stress_tolerance_over_G": 1.6e-2, "volume_tolerance": 4.8e-2},
     },
     "default": {"mesh": {}, "time_stepping": {}},

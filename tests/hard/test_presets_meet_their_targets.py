@@ -1,15 +1,17 @@
-"""The default preset meets 0.5% on the three examples (shortened), against the reference
-preset (issue 6). Slow: part of make test-hard, not CI."""
+"""The fast and default presets meet their targets (2% and 0.5%, presets.TARGETS) on the three
+examples (shortened), against the reference preset. Slow: part of make test-hard, not CI."""
 
 from __future__ import annotations
 
 import copy
+from functools import cache
 
 import pytest
 import yaml
 from conftest import EXAMPLES
 
 from aspiration.model.config import parse_scene
+from aspiration.model.presets import TARGETS
 from aspiration.run import run_scene
 
 SHORTENED = {  # example: (protocol or pressures, sample times)
@@ -17,6 +19,11 @@ SHORTENED = {  # example: (protocol or pressures, sample times)
     "creep": ({"protocol": [{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 30.0}]}, [0.5, 10.0, 30.5]),
     "biphasic": ({"protocol": [{"ramp_to_Pa": 372.0, "over_s": 0.5}, {"hold_s": 5.0}]}, [0.5, 1.0, 5.5]),
 }
+
+
+@cache
+def reference_lengths(example, out):
+    return lengths(example, "reference", out)
 
 
 def lengths(example, accuracy, out):
@@ -31,10 +38,11 @@ def lengths(example, accuracy, out):
 
 
 @pytest.mark.hard
+@pytest.mark.parametrize("accuracy", ["fast", "default"])
 @pytest.mark.parametrize("example", sorted(SHORTENED))
-def test_default_preset_is_within_half_a_percent_of_the_reference(example, tmp_path):
-    default = lengths(example, "default", tmp_path / "default")
-    reference = lengths(example, "reference", tmp_path / "reference")
-    error = max(abs(a / b - 1) for a, b in zip(default, reference))
-    print(f"\nPRESET {example}: default against reference {error:.2e}")
-    assert error < 5e-3
+def test_a_preset_meets_its_target_against_the_reference(example, accuracy, tmp_path_factory):
+    found = lengths(example, accuracy, tmp_path_factory.mktemp(accuracy))
+    reference = reference_lengths(example, tmp_path_factory.mktemp("reference"))
+    error = max(abs(a / b - 1) for a, b in zip(found, reference))
+    print(f"\nPRESET {example}: {accuracy} against reference {error:.2e}")
+    assert error < TARGETS[accuracy]
