@@ -30,7 +30,7 @@ class RoundedEdgeGap:
     """The UFL gap of one rounding: centre (r, z), size s, direction of its radial face (-1: the
     bore, at smaller r; +1: the outside), superellipse exponent n."""
 
-    centre: tuple[object, object]
+    centre: tuple[Scalar, Scalar]
     size: Scalar
     toward_r: float
     exponent: Scalar

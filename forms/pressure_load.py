@@ -55,7 +55,7 @@ def smooth_step(t) -> ufl.core.expr.Expr:
 class Seal:
     """The seal ray: fillet centre (r, z), its angle theta_s and half-width w (radians)."""
 
-    fillet_centre: tuple[object, object]
+    fillet_centre: tuple[Scalar, Scalar]
     angle: Scalar
     half_width: Scalar
 

@@ -29,6 +29,21 @@ def scene_dict(**sections) -> dict:
     return data
 
 
+# a scene that solves in about a second: coarse mesh, one pressure, no fields
+QUICK = {
+    "mesh__mouth_size_over_Rp": 0.1,
+    "mesh__bulk_size_over_Rp": 0.8,
+    "output__fields": False,
+    "loading__pressures_Pa": [60.0],
+}
+
+
+def write_scene(path: Path, **sections) -> Path:
+    """scene_dict(**sections) written to path as YAML; returns path."""
+    path.write_text(yaml.safe_dump(scene_dict(**sections)))
+    return path
+
+
 def mpirun_or_skip() -> str:
     """The mpirun next to the interpreter (the venv's), else on PATH; skip the test if none."""
     import shutil

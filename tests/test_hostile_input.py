@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import EXAMPLES, scene_dict
+from conftest import EXAMPLES, QUICK, write_scene
 
 from aspiration.cli import EXIT_BAD_INPUT, main
 
@@ -170,18 +170,7 @@ def _unwritable_parent(tmp_path: Path) -> Path:
 
 @pytest.fixture
 def coarse_scene(tmp_path) -> Path:
-    path = tmp_path / "scene.yaml"
-    path.write_text(
-        yaml.safe_dump(
-            scene_dict(
-                mesh__mouth_size_over_Rp=0.1,
-                mesh__bulk_size_over_Rp=0.8,
-                output__fields=False,
-                loading__pressures_Pa=[60.0],
-            )
-        )
-    )
-    return path
+    return write_scene(tmp_path / "scene.yaml", **QUICK)
 
 
 def _unusable_outputs(tmp_path: Path) -> dict[str, tuple[Path, str]]:

@@ -9,8 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import yaml
-from conftest import EXAMPLES, scene_dict
+from conftest import EXAMPLES, QUICK, write_scene
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from aspiration.model.config import load_scene
@@ -86,19 +85,7 @@ def test_elastic_fit_messages_use_one_unit_and_name_the_models_range(tmp_path, c
 @pytest.fixture
 def tight_penetration(tmp_path):
     """A coarse scene whose penetration tolerance no state meets: the solver warns."""
-    path = tmp_path / "scene.yaml"
-    path.write_text(
-        yaml.safe_dump(
-            scene_dict(
-                mesh__mouth_size_over_Rp=0.1,
-                mesh__bulk_size_over_Rp=0.8,
-                output__fields=False,
-                loading__pressures_Pa=[60.0],
-                solver={"contact": {"max_penetration_over_Rp": 1e-5}},
-            )
-        )
-    )
-    return path
+    return write_scene(tmp_path / "scene.yaml", **QUICK, solver={"contact": {"max_penetration_over_Rp": 1e-5}})
 
 
 def test_warnings_are_counted_in_the_summary_and_repeated_at_the_end(tmp_path, tight_penetration, capfd):

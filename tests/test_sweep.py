@@ -1,4 +1,4 @@
-"""`aspirate sweep` (issue 5): validation of every scene first, serial = 2 ranks, resume after a kill.
+"""`aspirate sweep`: validation of every scene first, serial = 2 ranks, resume after a kill.
 
 The solving tests shell out to `python -m aspiration sweep` (the aspirate CLI) (serially and under `mpirun -n 2`)
 on a coarse mesh, about 1 s a scene."""

@@ -1,4 +1,4 @@
-"""`aspirate table` (issue 5): the fit, bad flags, and the table itself on a small coarse grid:
+"""`aspirate table`: the fit, bad flags, and the table itself on a small coarse grid:
 at nu = 0.5 the slope approaches the half-space slope (S2) as Dc/Dp grows, and it falls
 monotonically with nu and with Dc/Dp."""
 

@@ -8,11 +8,14 @@ from functools import cached_property
 import dolfinx_solver  # noqa: F401
 
 import dolfinx
+import dolfinx.fem
+import numpy as np
 import ufl
 from mpi4py import MPI
 
 from aspiration.model.config import Scene
 from aspiration.model.scales import Scales
+from forms.biphasic import cell_size
 from meshes import CellMesh, CellPlacement, PipetteWall, Tags, cell_in_pipette
 
 # Facet integrals see the sharp contact onset: they are cheap (1D), so integrate them finely.
@@ -62,6 +65,22 @@ class Geometry:
     @property
     def ds_outer(self) -> ufl.Measure:
         return self.ds((int(Tags.CONTACT_SURFACE), int(Tags.FREE_SURFACE)))
+
+    @cached_property
+    def cell_size(self) -> dolfinx.fem.Function:
+        """h per cell (DG0), the scale of the contact penalty and of the fluid's Nitsche term."""
+        return cell_size(self.mesh)
+
+    @cached_property
+    def contact_facets(self) -> np.ndarray:
+        """(cell, local facet) pairs of the contact surface's owned facets, as fem.Expression.eval
+        takes them."""
+        topology, tdim = self.mesh.topology, self.mesh.topology.dim
+        topology.create_connectivity(tdim - 1, tdim)
+        topology.create_connectivity(tdim, tdim - 1)
+        facets = self.facet_tags.find(int(Tags.CONTACT_SURFACE))
+        pairs = dolfinx.fem.compute_integration_domains(dolfinx.fem.IntegralType.exterior_facet, topology, facets)
+        return np.asarray(pairs, dtype=np.int32).reshape(-1, 2)
 
     @property
     def num_cells(self) -> int:

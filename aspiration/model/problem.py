@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import dolfinx_solver  # noqa: F401
 
 import basix.ufl
-import dolfinx
 import numpy as np
 import ufl
 from dolfinx import fem
@@ -26,7 +25,7 @@ from aspiration.model.free_sphere import free_sphere_stretch_of
 from aspiration.model.geometry import Geometry
 from aspiration.model.history import History, MaxwellHistory, RateMonitor
 from aspiration.model.scales import Scales
-from forms.biphasic import Darcy, cell_size, total_first_piola
+from forms.biphasic import Darcy, total_first_piola
 from forms.contact import PenaltyContact, PipetteProfile, RoundedEdgeGap, free_surface_weight
 from forms.equilibrium import mixed_solid_work, stress_power
 from forms.kinematics import current_position, deformation_gradient, radius
@@ -51,10 +50,36 @@ class Knobs:
 
 
 @dataclass
-class AspirationProblem:
+class MixedState:
+    """The mixed (u, p) unknown on the cell's mesh, with its kinematics as UFL expressions."""
+
     geometry: Geometry
     W: fem.FunctionSpace
     w: fem.Function  # the mixed (u, p) unknown
+
+    @property
+    def reference_position(self):
+        return ufl.SpatialCoordinate(self.geometry.mesh)
+
+    @property
+    def displacement(self):
+        return ufl.split(self.w)[0]
+
+    @property
+    def pressure(self):
+        return ufl.split(self.w)[1]
+
+    @property
+    def current_position(self):
+        return current_position(self.displacement, self.reference_position)
+
+    @property
+    def deformation_gradient(self):
+        return deformation_gradient(self.displacement, self.reference_position)
+
+
+@dataclass
+class AspirationProblem(MixedState):
     knobs: Knobs
     material: MixedSolid
     contact: PenaltyContact
@@ -70,24 +95,9 @@ class AspirationProblem:
     def maxwell(self) -> MaxwellHistory | None:
         return None if self.history is None else self.history.maxwell
 
-    @property
-    def displacement(self):
-        return ufl.split(self.w)[0]
-
-    @property
-    def pressure(self):
-        return ufl.split(self.w)[1]
-
-    @property
-    def current_position(self):
-        return current_position(self.displacement, ufl.SpatialCoordinate(self.geometry.mesh))
-
-    @property
-    def deformation_gradient(self):
-        return deformation_gradient(self.displacement, ufl.SpatialCoordinate(self.geometry.mesh))
-
     def elastic_stress(self):
-        """The neo-Hookean stress: (S4)/(S5) with the u-p pressure, or the skeleton's (S4)."""
+        """The solid's stress: with the u-p pressure, or for the biphasic skeleton with the
+        pressure its volumetric energy gives."""
         F = self.deformation_gradient
         if self.darcy is not None:
             return self.material.cauchy_stress(F, self.material.constrained_pressure(F))
@@ -112,15 +122,12 @@ def taylor_hood_space(mesh) -> fem.FunctionSpace:
 
 
 @dataclass
-class Parts:
-    """What every residual term is built from, built once: the scene's numbers as Constants on
-    the mesh, the unknowns and their kinematics, the knobs, the contact, the seal and the
-    history. Each *_term below adds one physical ingredient to the residual."""
+class Parts(MixedState):
+    """What every residual term is built from, built once: the unknown and its kinematics, the
+    scene's numbers as Constants on the mesh, the knobs, the contact, the seal and the history.
+    Each *_term below adds one physical ingredient to the residual."""
 
     scene: Scene
-    geometry: Geometry
-    W: fem.FunctionSpace
-    w: fem.Function
     knobs: Knobs
     material: MixedSolid
     contact: PenaltyContact
@@ -131,28 +138,8 @@ class Parts:
         return fem.Constant(self.geometry.mesh, PETSc.ScalarType(value))
 
     @property
-    def X(self):
-        return ufl.SpatialCoordinate(self.geometry.mesh)
-
-    @property
-    def u(self):
-        return ufl.split(self.w)[0]
-
-    @property
-    def p(self):
-        return ufl.split(self.w)[1]
-
-    @property
     def tests(self):
         return ufl.TestFunctions(self.W)
-
-    @property
-    def F(self):
-        return deformation_gradient(self.u, self.X)
-
-    @property
-    def x(self):
-        return current_position(self.u, self.X)
 
     @property
     def N(self):
@@ -199,7 +186,7 @@ def _parts(scene: Scene, geometry: Geometry) -> Parts:
         seal_half_width=constant(math.radians(scene.solver.seal.half_width_deg)),
     )
     contact_cfg = scene.solver.contact
-    stiffness = constant(contact_cfg.penalty_factor) / cell_size_field(mesh)
+    stiffness = constant(contact_cfg.penalty_factor) / geometry.cell_size
     contact = PenaltyContact(
         pipette_profile(geometry.wall, constant), stiffness, constant(scales.from_E(contact_cfg.smoothing_band_E))
     )
@@ -207,16 +194,15 @@ def _parts(scene: Scene, geometry: Geometry) -> Parts:
     seal = Seal((constant(centre[0]), constant(centre[1])), knobs.seal_angle, knobs.seal_half_width)
     # the seal starts where the undeformed sphere touches the fillet
     knobs.seal_angle.value = angle_of_point(centre, geometry.placement.touch_point)
-    F = deformation_gradient(ufl.split(w)[0], ufl.SpatialCoordinate(mesh))
-    history = build_history(scene, geometry, F, constant)
-    return Parts(scene, geometry, W, w, knobs, solid_of(scene.material, constant), contact, seal, history)
+    history = build_history(scene, geometry, MixedState(geometry, W, w).deformation_gradient, constant)
+    return Parts(geometry, W, w, scene, knobs, solid_of(scene.material, constant), contact, seal, history)
 
 
 def solid_term(parts: Parts, *, fluid: bool) -> ufl.Form:
     """The solid's stress power: the mixed u-p energy's variation ((S4)/(S5) in u, the constraint
     in p), or for the biphasic cell (S8), the skeleton as a displacement-only solid minus the
     fluid pressure p; plus the Maxwell mode's stress (S6) when there is one."""
-    F, (v, q), X, dx = parts.F, parts.tests, parts.X, parts.geometry.dx
+    F, (v, q), X, dx = parts.deformation_gradient, parts.tests, parts.reference_position, parts.geometry.dx
     maxwell = None
     if parts.history is not None and parts.history.maxwell is not None:
         maxwell = parts.history.maxwell.mode.first_piola(maxwell_pullback(parts.history, F), F)
@@ -224,8 +210,8 @@ def solid_term(parts: Parts, *, fluid: bool) -> ufl.Form:
         skeleton = parts.material.compressible_first_piola(F)
         if maxwell is not None:
             skeleton = skeleton + maxwell
-        return stress_power(total_first_piola(skeleton, F, parts.p), v, X) * dx
-    solid = mixed_solid_work(parts.material, F, parts.p, v, q, X) * dx
+        return stress_power(total_first_piola(skeleton, F, parts.pressure), v, X) * dx
+    solid = mixed_solid_work(parts.material, F, parts.pressure, v, q, X) * dx
     if maxwell is not None:
         solid += stress_power(maxwell, v, X) * dx
     return solid
@@ -233,18 +219,19 @@ def solid_term(parts: Parts, *, fluid: bool) -> ufl.Form:
 
 def contact_term(parts: Parts) -> ufl.Form:
     """The penalty's energy on the candidate surface, varied."""
-    return parts.variation(parts.contact.energy(parts.x) * radius(parts.X) * parts.geometry.ds_contact)
+    R = radius(parts.reference_position)
+    return parts.variation(parts.contact.energy(parts.current_position) * R * parts.geometry.ds_contact)
 
 
 def suction_term(parts: Parts) -> ufl.Form:
     """The suction on the free lumen-side surface: where the cell is pressed on the glass harder
     than the suction pulls, the glass carries the whole normal traction (the ramp's band keeps
     the fade finite at a small tare)."""
-    knobs, contact, x = parts.knobs, parts.contact, parts.x
+    knobs, contact, x = parts.knobs, parts.contact, parts.current_position
+    F, X, (v, _) = parts.deformation_gradient, parts.reference_position, parts.tests
     sealed = parts.constant(parts.scene.solver.contact.sealed_over_suction) * knobs.suction + contact.smoothing
     free = free_surface_weight(contact.pressure(x), sealed)
-    v, _ = parts.tests
-    return suction_work(knobs.suction, parts.seal, x, parts.F, v, parts.X, parts.N, free) * parts.geometry.ds_contact
+    return suction_work(knobs.suction, parts.seal, x, F, v, X, parts.N, free) * parts.geometry.ds_contact
 
 
 def fluid_term(parts: Parts, darcy: Darcy) -> tuple[ufl.Form, ufl.core.expr.Expr]:
@@ -253,10 +240,10 @@ def fluid_term(parts: Parts, darcy: Darcy) -> tuple[ufl.Form, ufl.core.expr.Expr
     the pipette (the weight falls to 0 with the contact pressure). Returns the residual and the
     outward flux density that makes the discrete mass balance exact (q = 1 in the residual)."""
     scene, geometry, history = parts.scene, parts.geometry, parts.history
-    F, p, X, N, x = parts.F, parts.p, parts.X, parts.N, parts.x
-    _, q = parts.tests
+    F, p, x = parts.deformation_gradient, parts.pressure, parts.current_position
+    X, N, (_, q) = parts.reference_position, parts.N, parts.tests
     F_old = deformation_gradient(history.previous_displacement, X)
-    penalty = scene.solver.darcy.nitsche_penalty * darcy.permeability / cell_size(geometry.mesh)
+    penalty = scene.solver.darcy.nitsche_penalty * darcy.permeability / geometry.cell_size
     onset = parts.constant(Scales.of(scene).from_E(scene.solver.darcy.contact_onset_E))
     weight = free_surface_weight(parts.contact.pressure(x), onset)
     lumen = scene.solver.darcy.lumen_pressure == "pipette"
@@ -276,9 +263,9 @@ def tension_term(parts: Parts, *, fluid: bool) -> tuple[ufl.Form, ufl.core.expr.
     """The cortical tension on the whole cell surface, touching the glass or not (a total
     traction for the biphasic cell). Seating then starts from the free sphere's exact shrink;
     returns the term and the anchor the seating spring holds the cell at."""
-    scene, geometry, X = parts.scene, parts.geometry, parts.X
+    scene, geometry, X = parts.scene, parts.geometry, parts.reference_position
     tension = Scales.of(scene).tension(scene.material.cortical_tension_N_per_m)
-    term = parts.variation(surface_energy(parts.constant(tension), parts.u, X, parts.N) * geometry.ds_outer)
+    term = parts.variation(surface_energy(parts.constant(tension), parts.displacement, X, parts.N) * geometry.ds_outer)
     start = shrunk_start(parts.w, geometry, free_sphere_stretch_of(scene), tension, fluid=fluid)
     parts.knobs.seal_angle.value = angle_of_point(geometry.fillet_centre, start.touch_point)
     anchor = (parts.constant(start.stretch) - 1) * X[1] + parts.constant(start.shift)
@@ -287,7 +274,11 @@ def tension_term(parts: Parts, *, fluid: bool) -> tuple[ufl.Form, ufl.core.expr.
 
 def spring_term(parts: Parts, anchor) -> ufl.Form:
     """The seating spring on the whole surface, holding the cell at anchor (its start if None)."""
-    energy = axial_spring_energy(parts.knobs.spring, parts.u, anchor) * radius(parts.X) * parts.geometry.ds_outer
+    energy = (
+        axial_spring_energy(parts.knobs.spring, parts.displacement, anchor)
+        * radius(parts.reference_position)
+        * parts.geometry.ds_outer
+    )
     return parts.variation(energy)
 
 
@@ -324,16 +315,6 @@ def pipette_profile(wall: PipetteWall, constant) -> PipetteProfile:
         )
 
     return PipetteProfile(constant(wall.outer_radius), edge(wall.mouth), edge(wall.outer))
-
-
-def cell_size_field(mesh) -> fem.Function:
-    """h per cell (the longest edge, reference configuration), the scale of the contact penalty."""
-    h = fem.Function(fem.functionspace(mesh, ("DG", 0)), name="cell_size")
-    tdim = mesh.topology.dim
-    index_map = mesh.topology.index_map(tdim)
-    cells = np.arange(index_map.size_local + index_map.num_ghosts, dtype=np.int32)
-    h.x.array[:] = dolfinx.cpp.mesh.h(mesh._cpp_object, tdim, cells)
-    return h
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
             return
         increment = controller.propose(remaining)
         new = target if abs(increment) == abs(remaining) else current + sc.from_E(increment)
-        ok, reports = run.advance(current, new, lambda s=new: setattr(knobs.suction, "value", s))
+        ok, reports = run.advance(lambda s=new: setattr(knobs.suction, "value", s))
         if not ok:
             run.failed(controller, increment, f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa", reports)
             continue

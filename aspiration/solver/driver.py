@@ -98,10 +98,10 @@ class AspirationRun:
         return state
 
     # -- one step ------------------------------------------------------------------------------
-    def advance(self, parameter: float, new: float, set_knobs: Callable[[], None]) -> tuple[bool, list[NewtonReport]]:
-        """Set the knobs for the new parameter (suction or time) and solve from the last state (a
-        secant predictor was measured to throw the contact onto other branches). On failure the
-        knobs and the state are restored."""
+    def advance(self, set_knobs: Callable[[], None]) -> tuple[bool, list[NewtonReport]]:
+        """Set the knobs for the next suction or time and solve from the last state (a secant
+        predictor was measured to throw the contact onto other branches). On failure the knobs
+        and the state are restored."""
         knobs, history = self.problem.knobs, self.problem.history
         saved = (float(knobs.suction.value), None if history is None else float(history.dt.value))
         accepted = self.problem.w.x.array.copy()

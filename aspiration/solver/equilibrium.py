@@ -58,25 +58,20 @@ class Equilibrium:
     def __init__(self, problem: AspirationProblem, scene: Scene, jit_options: dict | None = None):
         self.problem = problem
         self.scene = scene
-        settings, lin = scene.solver.newton, scene.solver.linear_solver
-        self.loading = NewtonSolver(
-            problem.residual,
-            problem.w,
-            problem.bcs,
-            prefix="aspiration_load_",
-            settings=settings,
-            linear_solver=lin,
-            jit_options=jit_options,
-        )
-        self.seating = NewtonSolver(
-            problem.seating_residual,
-            problem.w,
-            problem.bcs,
-            prefix="aspiration_seat_",
-            settings=settings,
-            linear_solver=lin,
-            jit_options=jit_options,
-        )
+
+        def newton(residual, prefix: str) -> NewtonSolver:
+            return NewtonSolver(
+                residual,
+                problem.w,
+                problem.bcs,
+                prefix=prefix,
+                settings=scene.solver.newton,
+                linear_solver=scene.solver.linear_solver,
+                jit_options=jit_options,
+            )
+
+        self.loading = newton(problem.residual, "aspiration_load_")
+        self.seating = newton(problem.seating_residual, "aspiration_seat_")
         self.contact = ContactState(problem)
         self.folds = SurfaceFolds(problem)
         self.tip = TipDisplacement(problem)

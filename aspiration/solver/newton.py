@@ -12,16 +12,17 @@ A solve that cannot go on (factorisation failed, no admissible damping, the iter
 restores the starting state and says why; `NewtonReport.trace` has every iterate's residual and
 damping for the -v log.
 
-Dirichlet conditions: while the state violates one (a displacement-controlled solve starts
-off its new boundary values), the residual is lifted, so that the first step moves the whole
-body and not just the constrained layer. Once they hold (every continuation step of a scene
-with the homogeneous axis condition) the lifting adds zero and is skipped.
+Dirichlet conditions: a solve that starts off them (a displacement-controlled solve starts off
+its new boundary values) lifts the residual, so that the first step moves the whole body and
+not just the constrained layer. A solve that starts on them (every continuation step of a scene
+with the homogeneous axis condition) stays on them, the lifting would add zero, and it is
+skipped; the check is made once per solve.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import dolfinx_solver  # noqa: F401
 
@@ -91,6 +92,7 @@ class NewtonSolver:
         self.dx = self.A.createVecRight()
         self.ksp = _lu_solver(self.A, prefix, linear_solver)
         self.stats = SolverStats()
+        self._lift = bool(self.bcs)  # whether this solve started off the Dirichlet conditions
 
     def residual_norm(self) -> float:
         """Assemble the residual at the current state into b; its 2-norm (NaN if not finite)."""
@@ -99,7 +101,7 @@ class NewtonSolver:
         with b.localForm() as local:
             local.set(0.0)
         fem_petsc.assemble_vector(b, self.residual_form)
-        if self._violates_bcs():
+        if self._lift:
             fem_petsc.apply_lifting(b, [self.jacobian_form], bcs=[self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         fem_petsc.set_bc(b, self.bcs, x0=x, alpha=-1.0)
@@ -132,28 +134,22 @@ class NewtonSolver:
         t0 = time.perf_counter()
         w = self.w
         start = w.x.array.copy()
-        report = self._iterate(time.perf_counter() - t0)
+        self._lift = self._violates_bcs()
+        report = self._iterate()
         if not report.converged:
             w.x.array[:] = start
             w.x.scatter_forward()
-        report = NewtonReport(
-            report.converged,
-            report.iterations,
-            report.reason,
-            report.residual_norms,
-            time.perf_counter() - t0,
-            report.damping,
-        )
+        report = replace(report, seconds=time.perf_counter() - t0)
         self._record(report)
         return report
 
-    def _iterate(self, seconds: float) -> NewtonReport:
+    def _iterate(self) -> NewtonReport:
         s = self.settings
         norms = [self.residual_norm()]
         damping: list[float] = []
 
         def stop(converged: bool, reason: str) -> NewtonReport:
-            return NewtonReport(converged, len(damping), reason, tuple(norms), seconds, tuple(damping))
+            return NewtonReport(converged, len(damping), reason, tuple(norms), 0.0, tuple(damping))
 
         if not np.isfinite(norms[0]):
             return stop(False, "the starting state has a non-finite residual")

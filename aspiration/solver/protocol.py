@@ -70,7 +70,7 @@ def _march(run: AspirationRun, end: float, suction_at, clock: TimeController, ou
             knobs.suction.value = suction_at(t)
             history.dt.value = dt
 
-        ok, reports = run.advance(run.time, t_new, set_knobs)
+        ok, reports = run.advance(set_knobs)
         if not ok:
             run.failed(clock, dt, f"t = {run.time:.4g} s", f"t = {end:.4g} s", reports)
             continue

@@ -22,7 +22,6 @@ from mpi4py import MPI
 from aspiration.model.geometry import SURFACE_QUADRATURE_DEGREE
 from aspiration.model.problem import AspirationProblem
 from forms.kinematics import radius
-from meshes import Tags
 
 
 def global_max(comm: MPI.Comm, values: np.ndarray) -> float:
@@ -48,6 +47,11 @@ class NodalField:
     def update(self) -> fem.Function:
         self.function.interpolate(self.expression)
         return self.function
+
+    def owned_values(self) -> np.ndarray:
+        """The refreshed nodal values this rank owns (ghosts left out, for global reductions)."""
+        values = self.update().x.array
+        return values[: self.function.function_space.dofmap.index_map.size_local]
 
 
 @dataclass
@@ -90,12 +94,8 @@ class ContactState:
         contact = problem.contact
         nodal = fem.functionspace(mesh, ("Lagrange", 2)).element.interpolation_points
         self.pressure_expression = fem.Expression(contact.pressure(x), nodal)
+        self._entities = geometry.contact_facets
         tdim = mesh.topology.dim
-        mesh.topology.create_connectivity(tdim - 1, tdim)
-        mesh.topology.create_connectivity(tdim, tdim - 1)
-        facets = geometry.facet_tags.find(int(Tags.CONTACT_SURFACE))
-        pairs = fem.compute_integration_domains(fem.IntegralType.exterior_facet, mesh.topology, facets)
-        self._entities = np.asarray(pairs, dtype=np.int32).reshape(-1, 2)
         facet_cell = basix.cell.subentity_types(mesh.basix_cell())[tdim - 1][0]
         points, _ = basix.make_quadrature(facet_cell, SURFACE_QUADRATURE_DEGREE)
         sampled = ufl.as_vector([contact.pressure(x), contact.penetration(x), problem.seal.angle_of(x)])
@@ -133,11 +133,7 @@ class SurfaceFolds:
     def __init__(self, problem: AspirationProblem):
         geometry = problem.geometry
         mesh = geometry.mesh
-        tdim = mesh.topology.dim
-        mesh.topology.create_connectivity(tdim - 1, tdim)
-        facets = geometry.facet_tags.find(int(Tags.CONTACT_SURFACE))
-        pairs = fem.compute_integration_domains(fem.IntegralType.exterior_facet, mesh.topology, facets)
-        self._entities = np.asarray(pairs, dtype=np.int32).reshape(-1, 2)
+        self._entities = geometry.contact_facets
         X, x = ufl.SpatialCoordinate(mesh), problem.current_position
         # the centre as a Constant: a literal would make each cell size its own compiled form
         centre_z = fem.Constant(mesh, geometry.placement.centre_z)
@@ -229,9 +225,7 @@ class MaxStretch:
         self.field = NodalField.of(ufl.sqrt(largest), self.problem, "max_stretch")
 
     def __call__(self) -> float:
-        values = self.field.update().x.array
-        owned = values[: self.field.function.function_space.dofmap.index_map.size_local]
-        return global_max(self.problem.geometry.mesh.comm, owned)
+        return global_max(self.problem.geometry.mesh.comm, self.field.owned_values())
 
 
 @dataclass
@@ -244,6 +238,4 @@ class SmallestVolumeRatio:
         self.field = NodalField.of(ufl.det(self.problem.deformation_gradient), self.problem, "volume_ratio")
 
     def __call__(self) -> float:
-        values = self.field.update().x.array
-        owned = values[: self.field.function.function_space.dofmap.index_map.size_local]
-        return global_min(self.problem.geometry.mesh.comm, owned)
+        return global_min(self.problem.geometry.mesh.comm, self.field.owned_values())
