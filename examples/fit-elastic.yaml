@@ -3,7 +3,7 @@
 # One continuation over dp/E serves every E (docs/fitting.md), so this takes seconds.
 cell:     {diameter_um: 13.7}
 pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
-material: {model: neo-hookean, poissons_ratio: 0.4}          # E starts from fit.parameters
+material: {model: elastic, poissons_ratio: 0.4}          # E starts from fit.parameters
 loading:  {tare_pressure_Pa: 10.0, pressures_Pa: [50, 100, 150, 200, 250, 300, 362]}  # as in the data
 mesh:     {mouth_size_over_Rp: 0.05}
 output:   {directory: results/fit-elastic}

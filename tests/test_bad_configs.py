@@ -33,6 +33,10 @@ EXPECTED = {
     "ramp_below_tare.yaml": "loading.protocol[2].ramp_to_Pa = 0 is below loading.tare_pressure_Pa = 10",
     "pressures_and_protocol.yaml": "give exactly one of loading.pressures_Pa (equilibria) or loading.protocol",
     "viscoelastic_without_relaxation_time.yaml": "material.relaxation_time_s: required key is missing",
+    "mooney_rivlin_without_share.yaml": "material.energy = 'mooney-rivlin' needs material.second_invariant_share: "
+    "add it",
+    "share_on_neo_hookean.yaml": "material.second_invariant_share = 0.3 belongs to energy: mooney-rivlin, but "
+    "material.energy = 'neo-hookean' (the default): remove it, or set material.energy: mooney-rivlin",
     "segment_neither_ramp_nor_hold.yaml": "loading.protocol[1]",
     "negative_hold.yaml": "loading.protocol[1].hold_s = -180.0: must be > 0",
     "negative_ramp_duration.yaml": "loading.protocol[0].over_s = -0.5: must be >= 0",

@@ -71,6 +71,143 @@ def test_bad_scene_is_one_clear_line(change, expected):
     assert expected in message
 
 
+# the material models with their own keys, each with what a protocol scene needs
+MATERIAL_MODELS = {
+    "elastic": {},
+    "viscoelastic": {"material__model": "viscoelastic", "material__beta": 1.0, "material__relaxation_time_s": 2.0},
+    "biphasic": {"material__model": "biphasic", "material__permeability_m4_per_Ns": 1e-15},
+}
+TIMED = {"loading__pressures_Pa": None, "loading__protocol": [{"ramp_to_Pa": 100.0, "over_s": 0.5}]}
+BIPHASIC = {**MATERIAL_MODELS["biphasic"], **TIMED}
+MOONEY_RIVLIN = {"material__energy": "mooney-rivlin", "material__second_invariant_share": 0.3}
+
+
+def model_scene(model: str, **change) -> dict:
+    return scene_dict(**MATERIAL_MODELS[model], **({} if model == "elastic" else TIMED), **change)
+
+
+BAD_ENERGY_KEYS = {
+    "share on neo-hookean": (
+        {"material__energy": "neo-hookean", "material__second_invariant_share": 0.3},
+        "material.second_invariant_share = 0.3 belongs to energy: mooney-rivlin, but material.energy = "
+        "'neo-hookean': remove it, or set material.energy: mooney-rivlin",
+    ),
+    "share on the default energy": (
+        {"material__second_invariant_share": 0.3},
+        "material.second_invariant_share = 0.3 belongs to energy: mooney-rivlin, but material.energy = "
+        "'neo-hookean' (the default): remove it, or set material.energy: mooney-rivlin",
+    ),
+    "mooney-rivlin without its share": (
+        {"material__energy": "mooney-rivlin"},
+        "material.energy = 'mooney-rivlin' needs material.second_invariant_share: add it",
+    ),
+    "unknown energy": (
+        {"material__energy": "ogden"},
+        "material.energy = 'ogden': must be one of 'neo-hookean' or 'mooney-rivlin'",
+    ),
+    "share out of range": (
+        {"material__energy": "mooney-rivlin", "material__second_invariant_share": 1.0},
+        "material.second_invariant_share = 1.0: must be < 1.0",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", BAD_ENERGY_KEYS)
+@pytest.mark.parametrize("model", MATERIAL_MODELS)
+def test_bad_energy_keys_are_one_clear_line_in_every_model(model, case):
+    change, expected = BAD_ENERGY_KEYS[case]
+    with pytest.raises(ConfigError) as info:
+        parse_scene(model_scene(model, **change))
+    assert str(info.value) == expected
+
+
+@pytest.mark.parametrize("model", MATERIAL_MODELS)
+def test_every_model_takes_every_energy(model):
+    assert parse_scene(model_scene(model)).material.energy == "neo-hookean"
+    scene = parse_scene(model_scene(model, **MOONEY_RIVLIN))
+    assert (scene.material.model, scene.material.energy, scene.material.second_invariant_share) == (
+        model,
+        "mooney-rivlin",
+        0.3,
+    )
+
+
+@pytest.mark.parametrize(
+    ("spelling", "canonical"),
+    [
+        ({"material__model": "neo-hookean"}, {"material__model": "elastic"}),
+        (
+            {"material__model": "neo-hookean", "material__energy": "neo-hookean"},
+            {"material__model": "elastic", "material__energy": "neo-hookean"},
+        ),
+        (
+            {"material__model": "mooney-rivlin", "material__second_invariant_share": 0.3},
+            {"material__model": "elastic", **MOONEY_RIVLIN},
+        ),
+        (
+            {**BIPHASIC, "material__solid": "neo-hookean"},
+            {**BIPHASIC, "material__solid": "elastic"},
+        ),
+    ],
+    ids=["neo-hookean", "neo-hookean, energy given", "mooney-rivlin", "biphasic solid: neo-hookean"],
+)
+def test_named_energy_spellings_are_the_elastic_model_with_that_energy(spelling, canonical):
+    """docs/model.md §4: `model: neo-hookean | mooney-rivlin` and a biphasic `solid: neo-hookean`
+    are read as what they stand for: the same Scene, which reads back as itself."""
+    scene = parse_scene(scene_dict(**spelling))
+    assert scene == parse_scene(scene_dict(**canonical))
+    assert parse_scene(scene.model_dump(mode="json")) == scene
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (
+            {"material__model": "neo-hookean", "material__energy": "mooney-rivlin"},
+            "material.model = 'neo-hookean' is the elastic model with energy: neo-hookean, but material.energy = "
+            "'mooney-rivlin': write material.model: elastic with the energy you mean",
+        ),
+        (
+            {"material__model": "mooney-rivlin", "material__energy": "neo-hookean"},
+            "material.model = 'mooney-rivlin' is the elastic model with energy: mooney-rivlin, but material.energy = "
+            "'neo-hookean': write material.model: elastic with the energy you mean",
+        ),
+        (
+            {**BIPHASIC, "material__solid": "neo-hookean", **MOONEY_RIVLIN},
+            "material.solid = 'neo-hookean' is the elastic solid with energy: neo-hookean, but material.energy = "
+            "'mooney-rivlin': write material.solid: elastic with the energy you mean",
+        ),
+        (
+            {"material__model": "mooney-rivlin"},
+            "material.energy = 'mooney-rivlin' needs material.second_invariant_share",
+        ),
+    ],
+)
+def test_a_named_energy_with_a_contradicting_or_missing_key_is_one_clear_line(change, expected):
+    with pytest.raises(ConfigError) as info:
+        parse_scene(scene_dict(**change))
+    assert "\n" not in str(info.value) and expected in str(info.value)
+
+
+def test_every_energy_of_the_schema_has_a_solid():
+    """One name in config.Energy, its keys in ENERGY_KEYS, one builder in problem.SOLIDS; and
+    solid_of takes the energy, not the model, for every model."""
+    import typing
+
+    from aspiration.model.config import ENERGY_KEYS, Energy
+    from aspiration.model.problem import SOLIDS, solid_of
+    from forms.mooney_rivlin import MooneyRivlin
+    from forms.neo_hookean import NeoHookean
+
+    assert set(typing.get_args(Energy)) == set(ENERGY_KEYS) == set(SOLIDS)
+    for model in MATERIAL_MODELS:
+        neo = parse_scene(model_scene(model)).material
+        mooney = parse_scene(model_scene(model, **MOONEY_RIVLIN)).material
+        assert type(solid_of(neo, float)) is NeoHookean
+        solid = solid_of(mooney, float)
+        assert type(solid) is MooneyRivlin and solid.second_invariant_share == 0.3
+
+
 def test_model_options_are_off_by_default():
     """(S4)'s volumetric energy and no cortical tension, unless a scene asks; the outer edge is
     rounded like the mouth (docs/model.md §2), and a scene may round it otherwise."""

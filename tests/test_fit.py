@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -154,7 +155,7 @@ def test_bad_fit_section_is_one_line(change, expected):
 
 
 def test_fit_rejects_parameters_the_model_lacks_and_long_protocols():
-    with pytest.raises(ConfigError, match="material.model = 'neo-hookean' has no beta"):
+    with pytest.raises(ConfigError, match="material.model = 'elastic' has no beta"):
         parse_scene(elastic_dict(480.0, {"data": "d.csv", "parameters": {"beta": CREEP_FIT["beta"]}}))
     data = creep_dict({}, {"data": "d.csv", "parameters": CREEP_FIT})
     data["loading"]["protocol"] += [{"ramp_to_Pa": 10.0, "over_s": 0.5}, {"hold_s": 10.0}]
@@ -166,6 +167,51 @@ def test_fit_rejects_parameters_the_model_lacks_and_long_protocols():
     tense["material"]["cortical_tension_N_per_m"] = 1e-4
     with pytest.raises(ConfigError, match="cortical_tension_N_per_m = 0.0001: the elastic fit reads one continuation"):
         parse_scene(tense)
+
+
+class RecordingSolves:
+    """Stands in for fit.Solves: keeps every scene a model solves and answers with a made-up
+    rising curve (3 states), so that no finite-element solve runs."""
+
+    def __init__(self):
+        self.scenes, self.count, self.stop_reason = [], 0, None
+
+    def states(self, scene, stop_length=math.inf):
+        from types import SimpleNamespace
+
+        self.scenes.append(scene)
+        self.count += 1
+        return [SimpleNamespace(suction=0.1 * k, length=0.1 * k, time=1.0 * k) for k in (1, 2, 3)], True
+
+
+MOONEY_RIVLIN = {"energy": "mooney-rivlin", "second_invariant_share": 0.3}
+
+
+@pytest.mark.parametrize("kind", ["equilibria", "creep"])
+def test_both_fits_solve_the_scenes_own_energy(kind):
+    """A Mooney-Rivlin cell is fitted as it is (docs/fitting.md: both structures hold for any
+    energy with its share fixed): check_data accepts it, and every scene the fit solves keeps
+    the energy and its share, whatever E, beta and lambda it tries."""
+    if kind == "creep":
+        data = creep_dict(MOONEY_RIVLIN, {"data": "d.csv", "parameters": CREEP_FIT})
+        measured = fit.Measured("creep", CREEP_TIMES, np.ones_like(CREEP_TIMES), "synthetic")
+    else:
+        section = {"data": "d.csv", "parameters": {"youngs_modulus_Pa": CREEP_FIT["youngs_modulus_Pa"]}}
+        data = elastic_dict(480.0, section)
+        data["material"].update(model="elastic", **MOONEY_RIVLIN)
+        measured = fit.Measured("equilibria", np.array(ELASTIC_PRESSURES), np.ones(5), "synthetic")
+    scene = parse_scene(data)
+    fit.check_data(measured, scene)
+    solves = RecordingSolves()
+    if kind == "creep":
+        bounds = {n: p["bounds"] for n, p in CREEP_FIT.items()}
+        model = fit.CreepModel(scene, measured, solves, 5.0, 0.5, 0.01, bounds, {})
+        model.jacobian({**CREEP_TRUE, "beta": 0.0}, list(CREEP_FIT))  # beta = 0: the elastic limit
+    else:
+        fit.ElasticModel(scene, measured, solves, [100.0, 3000.0])
+    assert solves.scenes
+    for solved in solves.scenes:
+        assert (solved.material.energy, solved.material.second_invariant_share) == ("mooney-rivlin", 0.3)
 
 
 def test_example_data_is_the_average_cell_of_S1():

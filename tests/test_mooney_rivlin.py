@@ -1,6 +1,6 @@
 """The Mooney-Rivlin solid (forms.mooney_rivlin), added through the material protocol of
-forms.solid with one module and one schema entry: closed-form stresses, the neo-Hookean limit
-s = 0, and a scene that runs with it."""
+forms.solid with one module, one schema entry and one registry line: closed-form stresses, the
+neo-Hookean limit s = 0, and scenes of every material model that run with it."""
 
 from __future__ import annotations
 
@@ -73,5 +73,46 @@ def test_a_mooney_rivlin_cell_is_aspirated_further_than_the_neo_hookean_one():
     """s = 0 gives the neo-Hookean L; s = 0.5 is softer in stretch (the closed form above, at the
     same G), so the tongue is longer."""
     neo = _length()
-    assert _length(model="mooney-rivlin", second_invariant_share=0.0) == pytest.approx(neo, rel=1e-9)
-    assert _length(model="mooney-rivlin", second_invariant_share=0.5) > 1.01 * neo
+    assert _length(energy="mooney-rivlin", second_invariant_share=0.0) == pytest.approx(neo, rel=1e-9)
+    assert _length(energy="mooney-rivlin", second_invariant_share=0.5) > 1.01 * neo
+
+
+# a short creep of each time-dependent model: a 150 Pa step over 0.5 s, held 1.5 s (lambda 2 s,
+# drainage ~1 s), on a coarse mesh
+TIMED = {
+    "viscoelastic": {"model": "viscoelastic", "beta": 1.0, "relaxation_time_s": 2.0},
+    "biphasic": {"model": "biphasic", "permeability_m4_per_Ns": 7.7e-15},
+    "biphasic, viscoelastic skeleton": {
+        "model": "biphasic",
+        "solid": "viscoelastic",
+        "beta": 1.0,
+        "relaxation_time_s": 2.0,
+        "permeability_m4_per_Ns": 7.7e-15,
+    },
+}
+
+
+def _creep_length(model: str, **energy) -> float:
+    data = scene_dict(
+        mesh__mouth_size_over_Rp=0.1,
+        mesh__bulk_size_over_Rp=0.8,
+        output__fields=False,
+        loading__pressures_Pa=None,
+        loading__protocol=[{"ramp_to_Pa": 160.0, "over_s": 0.5}, {"hold_s": 1.5}],
+    )
+    data["material"].update(**TIMED[model], **energy)
+    scene = parse_scene(data)
+    assert scene.material.energy == energy.get("energy", "neo-hookean")
+    solution = solve(scene)
+    assert solution.completed, solution.message
+    return solution.states[-1].length
+
+
+@pytest.mark.parametrize("model", TIMED)
+def test_every_time_dependent_model_takes_the_mooney_rivlin_solid(model):
+    """The energy is a part of every material: s = 0 creeps as the neo-Hookean cell (the same
+    forms up to a term times 0; measured: the same L to the last digit), s = 0.5 further, softer
+    in stretch at the same G (measured: 3.3%, 8.2% and 3.1% further at the end of the hold)."""
+    neo = _creep_length(model)
+    assert _creep_length(model, energy="mooney-rivlin", second_invariant_share=0.0) == pytest.approx(neo, rel=1e-9)
+    assert _creep_length(model, energy="mooney-rivlin", second_invariant_share=0.5) > 1.01 * neo

@@ -1,7 +1,7 @@
 """The Jacobian of every model's residual is the exact derivative of the residual: the Taylor
 remainder |r(w + h dw) - r(w) - h J(w) dw| falls as h^2. Checked at a state clear of the glass
 and at one pressed into it (the contact and the suction's free-surface weight active), for
-each solid and each time-dependent model, with the cortical tension on."""
+each energy of the solid in each material model, and with the cortical tension on."""
 
 from __future__ import annotations
 
@@ -22,14 +22,19 @@ from aspiration.model.problem import build_problem
 
 pytestmark = pytest.mark.fast
 
+MOONEY_RIVLIN = {"energy": "mooney-rivlin", "second_invariant_share": 0.4}
 MODELS = {
     "neo-hookean": ("elastic.yaml", {}),
-    "mooney-rivlin": ("elastic.yaml", {"model": "mooney-rivlin", "second_invariant_share": 0.4}),
+    "mooney-rivlin": ("elastic.yaml", MOONEY_RIVLIN),
     "neo-hookean, incompressible": ("elastic.yaml", {"poissons_ratio": 0.5}),
+    "mooney-rivlin, incompressible": ("elastic.yaml", {**MOONEY_RIVLIN, "poissons_ratio": 0.5}),
     "cortical tension": ("elastic.yaml", {"cortical_tension_N_per_m": 1e-4}),
     "viscoelastic": ("creep.yaml", {}),
+    "viscoelastic, mooney-rivlin": ("creep.yaml", MOONEY_RIVLIN),
     "biphasic": ("biphasic.yaml", {}),
+    "biphasic, mooney-rivlin": ("biphasic.yaml", MOONEY_RIVLIN),
     "biphasic-viscoelastic": ("biphasic-viscoelastic.yaml", {}),
+    "biphasic-viscoelastic, mooney-rivlin": ("biphasic-viscoelastic.yaml", MOONEY_RIVLIN),
 }
 # (u_r, u_z) in Rp: moved off the lip, or pushed 0.01 Rp into it, with a smooth strain on top
 STATES = {
@@ -75,6 +80,7 @@ def test_the_jacobian_is_the_derivative_of_the_residual(model, state):
     data["material"].update(material)
     data.setdefault("mesh", {}).update(mouth_size_over_Rp=0.2, bulk_size_over_Rp=0.8)
     scene = parse_scene(data)
+    assert scene.material.energy == material.get("energy", "neo-hookean")
     problem = build_problem(scene, build_geometry(scene, MPI.COMM_SELF))
     problem.knobs.suction.value = 1.0
     problem.w.sub(0).interpolate(STATES[state])

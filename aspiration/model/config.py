@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -100,12 +100,32 @@ class Pipette(Strict):
         return self
 
 
-class NeoHookeanMaterial(Strict):
-    """(S3)-(S5): compressible neo-Hookean, incompressible at poissons_ratio = 0.5."""
+# The solid's isochoric energies (forms.solid) and the keys each one has of its own; a key of
+# one energy given with another is refused. aspiration.model.problem.SOLIDS builds each.
+Energy = Literal["neo-hookean", "mooney-rivlin"]
+ENERGY_KEYS: dict[str, tuple[str, ...]] = {"neo-hookean": (), "mooney-rivlin": ("second_invariant_share",)}
+# `model: <energy>` is the elastic model with that energy, read as such (docs/model.md §4)
+ELASTIC_ALIASES = ("neo-hookean", "mooney-rivlin")
 
-    model: Literal["neo-hookean"]
+
+class SolidMaterial(Strict):
+    """The hyperelastic solid every material model has: E and nu (S3), its isochoric energy
+    (`energy`) and its volumetric energy (`volumetric`), and the cortical tension on its surface."""
+
+    model: str  # the physics; each material model narrows it to its own name
     youngs_modulus_Pa: Positive
     poissons_ratio: Annotated[float, Field(ge=0.0, le=0.5, allow_inf_nan=False)]
+    energy: Energy = Field(
+        "neo-hookean",
+        description="the solid's isochoric energy W_iso, in every model: neo-hookean, G/2 (I1 - 3 J^(2/3)) as in "
+        "(S4); mooney-rivlin, J^(2/3) [C10 (I1bar - 3) + C01 (I2bar - 3)] with second_invariant_share (not in the "
+        "study; docs/model.md §4)",
+    )
+    second_invariant_share: Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)] | None = Field(
+        None,
+        description="energy: mooney-rivlin only, and required there: s = C01 / (C10 + C01), the share of the "
+        "shear modulus G = 2 (C10 + C01) on the second invariant, in [0, 1); 0 is the neo-Hookean solid (S4)",
+    )
     volumetric: Literal["quadratic", "log"] = Field(
         "quadratic",
         description="volumetric energy U(J): quadratic, kappa/2 (J - 1)^2 as in (S4); log, "
@@ -128,33 +148,51 @@ class NeoHookeanMaterial(Strict):
         """G / kappa from (S3): 3 (1 - 2 nu) / (2 (1 + nu)), 0 when incompressible."""
         return 3 * (1 - 2 * self.poissons_ratio) / (2 * (1 + self.poissons_ratio))
 
+    @model_validator(mode="after")
+    def _energy_keys(self) -> SolidMaterial:
+        own = ENERGY_KEYS[self.energy]
+        chosen = f"material.energy = '{self.energy}'" + ("" if "energy" in self.model_fields_set else " (the default)")
+        for energy, keys in ENERGY_KEYS.items():
+            for key in keys:
+                value = getattr(self, key)
+                if key in own and value is None:
+                    raise ValueError(f"{chosen} needs material.{key}: add it")
+                if key not in own and value is not None:
+                    raise ValueError(
+                        f"material.{key} = {value:g} belongs to energy: {energy}, but {chosen}: remove it, "
+                        f"or set material.energy: {energy}"
+                    )
+        return self
 
-class MooneyRivlinMaterial(NeoHookeanMaterial):
-    """A Mooney-Rivlin solid (forms.mooney_rivlin; not in the study): E and nu as for (S3), with
-    the share s of the shear modulus carried by the second invariant; s = 0 is (S4)."""
 
-    model: Literal["mooney-rivlin"]
-    second_invariant_share: Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)] = Field(
-        description="s = C01 / (C10 + C01), the share of the shear modulus G = 2 (C10 + C01) on the "
-        "second invariant, in [0, 1); 0 is the neo-Hookean solid (S4)",
-    )
+class ElasticMaterial(SolidMaterial):
+    """The hyperelastic cell, (S3)-(S5) with the default energy: compressible for nu < 0.5,
+    incompressible at nu = 0.5. `model: neo-hookean` and `model: mooney-rivlin` are read as this
+    model with that energy."""
+
+    model: Literal["elastic"]
 
 
-class ViscoelasticMaterial(NeoHookeanMaterial):
-    """(S6)-(S7): the neo-Hookean solid plus one upper-convected Maxwell mode, Gv = beta G."""
+class ViscoelasticMaterial(SolidMaterial):
+    """(S6)-(S7): the solid in parallel with one upper-convected Maxwell mode, Gv = beta G."""
 
     model: Literal["viscoelastic"]
     beta: Annotated[float, Field(gt=0, allow_inf_nan=False)]
     relaxation_time_s: Positive
 
 
-class BiphasicMaterial(NeoHookeanMaterial):
-    """(S8)-(S10): a solid skeleton (S4), or (S6)-(S7) with `solid: viscoelastic`, saturated by
-    a Darcy fluid of permeability k. The skeleton must be compressible (nu < 0.5): the fluid
-    makes the mixture incompressible when it cannot drain."""
+class BiphasicMaterial(SolidMaterial):
+    """(S8)-(S10): a solid skeleton, elastic (S4) or with the Maxwell mode (S6)-(S7) (`solid:
+    viscoelastic`), saturated by a Darcy fluid of permeability k. The skeleton must be
+    compressible (nu < 0.5): the fluid makes the mixture incompressible when it cannot drain.
+    `solid: neo-hookean` is read as `solid: elastic` with energy: neo-hookean."""
 
     model: Literal["biphasic"]
-    solid: Literal["neo-hookean", "viscoelastic"] = "neo-hookean"
+    solid: Literal["elastic", "viscoelastic"] = Field(
+        "elastic",
+        description="the skeleton: elastic, or viscoelastic with beta and relaxation_time_s (S6)-(S7); its energy "
+        "is material.energy",
+    )
     permeability_m4_per_Ns: Positive
     poissons_ratio: Annotated[float, Field(ge=0.0, lt=0.5, allow_inf_nan=False)]
     beta: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
@@ -166,15 +204,41 @@ class BiphasicMaterial(NeoHookeanMaterial):
         if self.solid == "viscoelastic" and len(given) < 2:
             missing = " and ".join(k for k in ("beta", "relaxation_time_s") if k not in given)
             raise ValueError(f"material.solid = 'viscoelastic' needs material.{missing}")
-        if self.solid == "neo-hookean" and given:
-            raise ValueError(f"material.{given[0]} belongs to solid: viscoelastic (the solid here is neo-hookean)")
+        if self.solid == "elastic" and given:
+            raise ValueError(f"material.{given[0]} belongs to solid: viscoelastic (the solid here is elastic)")
         return self
 
 
+def _named_energy(material: dict, key: str) -> dict:
+    """`key: <energy>` (model: or a biphasic solid:) as `key: elastic` with that energy; an energy
+    key that says otherwise is refused rather than one of the two silently winning."""
+    named, energy = material[key], material.get("energy", material[key])
+    if energy != named:
+        raise ValueError(
+            f"material.{key} = '{named}' is the elastic {key} with energy: {named}, but material.energy = "
+            f"{_clip(repr(energy))}: write material.{key}: elastic with the energy you mean"
+        )
+    return {**material, key: "elastic", "energy": named}
+
+
+def canonical_material(data: Any) -> Any:
+    """The material as the schema spells it: `model: neo-hookean | mooney-rivlin` is `model:
+    elastic` with that energy, and a biphasic `solid: neo-hookean` is `solid: elastic`."""
+    if not isinstance(data, dict):
+        return data
+    model = data.get("model")
+    if isinstance(model, str) and model in ELASTIC_ALIASES:
+        return _named_energy(data, "model")
+    if model == "biphasic" and data.get("solid") == "neo-hookean":
+        return _named_energy(data, "solid")
+    return data
+
+
 Material = Annotated[
-    NeoHookeanMaterial | MooneyRivlinMaterial | ViscoelasticMaterial | BiphasicMaterial, Field(discriminator="model")
+    ElasticMaterial | ViscoelasticMaterial | BiphasicMaterial,
+    Field(discriminator="model"),
+    BeforeValidator(canonical_material),
 ]
-ELASTIC_MODELS = ("neo-hookean", "mooney-rivlin")
 TIME_DEPENDENT_MODELS = ("viscoelastic", "biphasic")
 
 
@@ -205,7 +269,7 @@ Segment = Annotated[
     ),
 ]
 # Union tags that pydantic puts into error locations; they are not keys a user wrote.
-_UNION_TAGS = {"neo-hookean", "mooney-rivlin", "viscoelastic", "biphasic", "ramp", "hold"}
+_UNION_TAGS = {"elastic", "viscoelastic", "biphasic", "ramp", "hold"}
 
 
 class Loading(Strict):
@@ -393,8 +457,7 @@ FIT_LOWER_LIMITS = {
     "relaxation_time_s": ("> 0", 0.0, False),
 }
 FIT_MODEL_PARAMETERS = {
-    "neo-hookean": ("youngs_modulus_Pa",),
-    "mooney-rivlin": ("youngs_modulus_Pa",),
+    "elastic": ("youngs_modulus_Pa",),
     "viscoelastic": ("youngs_modulus_Pa", "beta", "relaxation_time_s"),
 }
 
@@ -455,6 +518,7 @@ def _fitted_into_material(data: Any) -> Any:
         return data
     material = dict(data["material"])
     model = material.get("model")
+    model = "elastic" if isinstance(model, str) and model in ELASTIC_ALIASES else model
     own = FIT_MODEL_PARAMETERS.get(model, ()) if isinstance(model, str) else ()
     for name, p in parameters.items():  # only the model's own keys: others get their own error later
         if name in own and isinstance(p, dict) and isinstance(p.get("initial"), int | float):
@@ -529,7 +593,7 @@ class Scene(Strict):
         if not timed and self.loading.protocol is not None:
             raise ValueError(
                 "loading.protocol needs a time-dependent material (model: viscoelastic or biphasic); "
-                "for neo-hookean give loading.pressures_Pa"
+                "for model: elastic give loading.pressures_Pa"
             )
         if self.output.times_s and self.loading.protocol is None:
             raise ValueError(
@@ -554,7 +618,7 @@ class Scene(Strict):
                 f"fit: material.model = '{model}' cannot be fitted yet; fit supports "
                 f"{' and '.join(FIT_MODEL_PARAMETERS)}"
             )
-        if model in ELASTIC_MODELS and self.material.cortical_tension_N_per_m > 0:
+        if model == "elastic" and self.material.cortical_tension_N_per_m > 0:
             raise ValueError(
                 f"material.cortical_tension_N_per_m = {self.material.cortical_tension_N_per_m:g}: the "
                 "elastic fit reads one continuation as L(dp/E) for every E, which a tension (a scale "

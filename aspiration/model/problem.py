@@ -1,6 +1,6 @@
 """Compose forms/ into the aspiration problem of a scene: fields, residuals, and their knobs.
 
-Only what the scene needs is built. An elastic scene has the mixed u-p neo-Hookean solid,
+Only what the scene needs is built. An elastic scene has the mixed u-p solid of its energy,
 suction on the lumen side of the seal and penalty contact, and the cortical tension if it is on;
 the seating residual adds the axial spring. Every parameter that changes during a run (suction,
 spring, seal angle) and every length of the pipette is a Constant, so each residual compiles
@@ -10,6 +10,7 @@ once per element family and is reused.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import dolfinx_solver  # noqa: F401
@@ -20,7 +21,7 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
-from aspiration.model.config import TIME_DEPENDENT_MODELS, Scene
+from aspiration.model.config import TIME_DEPENDENT_MODELS, Scene, SolidMaterial
 from aspiration.model.free_sphere import free_sphere_stretch_of
 from aspiration.model.geometry import Geometry
 from aspiration.model.history import History, MaxwellHistory, RateMonitor
@@ -291,9 +292,9 @@ def axis_condition(parts: Parts) -> list:
     return [fem.dirichletbc(PETSc.ScalarType(0.0), axis_dofs, radial)]
 
 
-# each solid model with G = 1 (stresses in units of G); the viscoelastic and biphasic models'
-# solid is the neo-Hookean one, which is also the fallback
-SOLIDS = {
+# each isochoric energy of the schema (config.ENERGY_KEYS), G = 1 (stresses in units of G),
+# built from the material's keys; every material model has one
+SOLIDS: dict[str, Callable[[SolidMaterial, Callable[[float], fem.Constant], fem.Constant], MixedSolid]] = {
     "neo-hookean": lambda mat, constant, b: NeoHookean(constant(1.0), b, mat.volumetric),
     "mooney-rivlin": lambda mat, constant, b: MooneyRivlin(
         constant(1.0), constant(mat.second_invariant_share), b, mat.volumetric
@@ -301,9 +302,10 @@ SOLIDS = {
 }
 
 
-def solid_of(material, constant) -> MixedSolid:
-    build = SOLIDS.get(material.model, SOLIDS["neo-hookean"])
-    return build(material, constant, constant(material.inverse_bulk_over_shear))
+def solid_of(material: SolidMaterial, constant: Callable[[float], fem.Constant]) -> MixedSolid:
+    """The material's hyperelastic solid with its energy and (S3)'s moduli, whatever the model: the
+    elastic cell, the elastic stress sigma_e of (S6), or the skeleton of (S8)."""
+    return SOLIDS[material.energy](material, constant, constant(material.inverse_bulk_over_shear))
 
 
 def pipette_profile(wall: PipetteWall, constant) -> PipetteProfile:

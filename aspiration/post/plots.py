@@ -24,7 +24,7 @@ from aspiration.io.results import (
     read_fields,
     read_results,
 )
-from aspiration.model.config import Pipette, parse_scene
+from aspiration.model.config import ENERGY_KEYS, Pipette, parse_scene
 from aspiration.model.half_space import (
     WALL_FACTOR,
     sato_history_length_over_Rp,
@@ -126,7 +126,8 @@ def _half_space_curves(scene, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarra
 def _run_title(scene, summary: dict) -> str:
     """The run's parameters, and how it ended if it did not complete."""
     m, c = scene.material, scene
-    parts = [f"{m.model}: E = {m.youngs_modulus_Pa:g} Pa, ν = {m.poissons_ratio:g}"]
+    energy = ", ".join([m.energy, *(f"{key} = {getattr(m, key):g}" for key in ENERGY_KEYS[m.energy])])
+    parts = [f"{m.model} ({energy}): E = {m.youngs_modulus_Pa:g} Pa, ν = {m.poissons_ratio:g}"]
     if getattr(m, "beta", None) is not None:
         parts.append(f"β = {m.beta:g}, λ = {m.relaxation_time_s:g} s")
     if m.model == "biphasic":

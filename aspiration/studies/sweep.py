@@ -422,6 +422,7 @@ def form_signature(scene: Scene) -> tuple:
     return (
         material.model,
         getattr(material, "solid", None),
+        material.energy,
         scene.mesh.element,
         scene.mesh.quadrature_degree,
         scene.output.fields,

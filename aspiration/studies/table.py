@@ -42,7 +42,7 @@ MIN_POINTS = 3  # a line and a parabola need at least three loads
 DEFAULT_BASE = {
     "cell": {"diameter_um": 13.7},
     "pipette": {"inner_diameter_um": 5.0, "wall_thickness_um": 1.25, "corner_radius_um": 0.375},
-    "material": {"model": "neo-hookean", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4},
+    "material": {"model": "elastic", "youngs_modulus_Pa": 480.0, "poissons_ratio": 0.4},
     "loading": {"tare_pressure_Pa": 10.0, "pressures_Pa": [100.0]},
 }
 DEFAULT_NU = [0.3, 0.35, 0.4, 0.45, 0.5]

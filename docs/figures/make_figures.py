@@ -93,7 +93,7 @@ def elastic_curve(work: Path, level: Level, nu: float, dc_dp: float, youngs: flo
 def _elastic_curve(work: Path, level: Level, nu: float, dc_dp: float, youngs: float):
     data = _example("elastic")
     data["cell"]["diameter_um"] = dc_dp * PIPETTE_UM
-    data["material"] = {"model": "neo-hookean", "youngs_modulus_Pa": youngs, "poissons_ratio": nu}
+    data["material"] = {"model": "elastic", "youngs_modulus_Pa": youngs, "poissons_ratio": nu}
     tare = data["loading"]["tare_pressure_Pa"]
     data["loading"]["pressures_Pa"] = [tare + x * E for x in level.dp_over_E]
     data["mesh"] = {**data.get("mesh", {}), **level.mesh}

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aspiration.model.config import ELASTIC_MODELS, Scene, read_text
+from aspiration.model.config import Scene, read_text
 
 log = logging.getLogger("aspiration")
 
@@ -130,10 +130,10 @@ def check_data(data: Measured, scene: Scene) -> None:
             f"fit.data: {data.source} is a creep curve (time_s) but material.model = '{model}' has no "
             "time dependence: use model: viscoelastic with loading.protocol"
         )
-    if data.kind == "equilibria" and model not in ELASTIC_MODELS:
+    if data.kind == "equilibria" and model != "elastic":
         raise DataError(
             f"fit.data: {data.source} holds equilibria (pressure_Pa) but material.model = '{model}': "
-            "use model: neo-hookean or mooney-rivlin, or a time_s,length_um creep curve"
+            "use model: elastic, or a time_s,length_um creep curve"
         )
     if len(data.x) <= len(fitted):
         raise DataError(

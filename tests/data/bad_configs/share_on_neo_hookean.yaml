@@ -1,0 +1,11 @@
+# Wrong: a biphasic material whose skeleton is neo-Hookean (the default energy) given a second_invariant_share.
+cell:     {diameter_um: 13.7}
+pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
+material: {model: biphasic, solid: elastic, youngs_modulus_Pa: 480.0, poissons_ratio: 0.4,
+           second_invariant_share: 0.3, permeability_m4_per_Ns: 7.7e-15}
+loading:
+  tare_pressure_Pa: 10.0
+  protocol:
+    - {ramp_to_Pa: 372.0, over_s: 0.5}
+    - {hold_s: 180.0}
+output: {directory: results/biphasic}
