@@ -398,6 +398,11 @@ class ContactSettings(Strict):
         "presses on the glass: it acts on the free lumen-side surface, the glass carries the rest",
     )
     max_penetration_over_Rp: Positive = 5.0e-3
+    sliding_correction: bool = Field(
+        True,
+        description="put the Newton iterate's pressed surface nodes back on the curved lip after each step "
+        "(aspiration.solver.sliding): the same equilibria in fewer, larger steps; false: plain damped Newton",
+    )
 
 
 class SealSettings(Strict):

@@ -78,6 +78,7 @@ class AspirationRun:
         self.markers: list[tuple[str, State]] = []  # (segment end label, state) for summaries
         self.step_factors: list[float] = []  # what the history's error monitors suggest
         self.expelled = 0.0  # fluid volume expelled since the tare (biphasic), Rp^3 / (2 pi)
+        self.warned_inverted = False
 
     # -- the stages ----------------------------------------------------------------------------
     def seat(self) -> State:
@@ -146,6 +147,20 @@ class AspirationRun:
             "material.volumetric: log resists it (docs/robustness.md)"
         )
 
+    def _warn_if_inverted(self, state: State) -> None:
+        """Once per run: a converged state whose elements are inside out at a node (J <= 0 between
+        the Gauss points) is the mesh giving out under the lip, not the material."""
+        if state.min_volume_ratio > 0 or self.warned_inverted:
+            return
+        self.warned_inverted = True
+        log.warning(
+            "at dp = %.4g Pa the lip turns the elements under it inside out (J = %.2g at a node; the CSV's "
+            "min_volume_ratio has it per state): L from here on carries a mesh error beyond the preset's; refine "
+            "mesh.mouth_size_over_Rp or mesh.surface_size_over_Rp (docs/robustness.md)",
+            self.scales.to_Pa(state.suction),
+            state.min_volume_ratio,
+        )
+
     def record(self, reports: list[NewtonReport], requested: bool) -> State:
         eq = self.eq
         outflow = expelled = None
@@ -171,6 +186,7 @@ class AspirationRun:
             fluid_expelled=expelled,
         )
         self.states.append(state)
+        self._warn_if_inverted(state)
         self.on_state(state)
         if self.problem.history is not None:
             self.step_factors = self.problem.history.commit(self.problem.w)

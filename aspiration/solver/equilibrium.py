@@ -34,6 +34,7 @@ from aspiration.solver.quantities import (
     TipDisplacement,
     VolumeChange,
 )
+from aspiration.solver.sliding import SlidingCorrection
 
 log = logging.getLogger("aspiration")
 
@@ -58,6 +59,7 @@ class Equilibrium:
     def __init__(self, problem: AspirationProblem, scene: Scene, jit_options: dict | None = None):
         self.problem = problem
         self.scene = scene
+        sliding = SlidingCorrection(problem) if scene.solver.contact.sliding_correction else None
 
         def newton(residual, prefix: str) -> NewtonSolver:
             return NewtonSolver(
@@ -68,6 +70,7 @@ class Equilibrium:
                 settings=scene.solver.newton,
                 linear_solver=scene.solver.linear_solver,
                 jit_options=jit_options,
+                correction=sliding,
             )
 
         self.loading = newton(problem.residual, "aspiration_load_")

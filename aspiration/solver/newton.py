@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import dolfinx_solver  # noqa: F401
 
@@ -44,6 +45,14 @@ MAX_HALVINGS = 10  # below 2^-10 of the Newton step there is nothing left to try
 CYCLE_TOLERANCE = 1e-2  # |r_k - r_(k-2)| below this fraction of r_k: Newton is cycling
 
 
+class StepCorrection(Protocol):
+    """Adjusts a trial iterate after the Newton step (aspiration.solver.sliding)."""
+
+    def begin(self) -> None: ...  # the iterate the step starts from
+
+    def apply(self) -> int: ...  # correct the trial iterate in place
+
+
 @dataclass(frozen=True)
 class NewtonReport:
     converged: bool
@@ -52,11 +61,16 @@ class NewtonReport:
     residual_norms: tuple[float, ...]
     seconds: float
     damping: tuple[float, ...] = ()  # the step length taken at each iteration
+    corrected_attempt: NewtonReport | None = None  # the failed attempt with the step correction, if any
 
     def trace(self) -> str:
         """One line per iterate: residual norm and the damping that led to it."""
         steps = (1.0, *self.damping)
-        return "; ".join(f"{k}: {r:.3e} (x{a:g})" for k, (r, a) in enumerate(zip(self.residual_norms, steps)))
+        trace = "; ".join(f"{k}: {r:.3e} (x{a:g})" for k, (r, a) in enumerate(zip(self.residual_norms, steps)))
+        if self.corrected_attempt is None:
+            return trace
+        first = self.corrected_attempt
+        return f"with the sliding correction ({first.reason}): {first.trace()}; then plain: {trace}"
 
 
 @dataclass
@@ -81,8 +95,10 @@ class NewtonSolver:
         settings: NewtonSettings,
         linear_solver: str = "mumps",
         jit_options: dict | None = None,
+        correction: StepCorrection | None = None,
     ):
         self.w, self.bcs, self.settings = w, list(bcs), settings
+        self.correction = correction
         options = {"scalar_type": PETSc.ScalarType}
         self.residual_form = fem.form(residual, form_compiler_options=options, jit_options=jit_options)
         jacobian = ufl.derivative(residual, w, ufl.TrialFunction(w.function_space))
@@ -135,15 +151,22 @@ class NewtonSolver:
         w = self.w
         start = w.x.array.copy()
         self._lift = self._violates_bcs()
-        report = self._iterate()
+        report = self._iterate(self.correction)
         if not report.converged:
             w.x.array[:] = start
             w.x.scatter_forward()
+        if not report.converged and self.correction is not None:
+            # the correction accelerates; where it does not converge, plain damped Newton may
+            plain = self._iterate(None)
+            report = replace(plain, iterations=report.iterations + plain.iterations, corrected_attempt=report)
+            if not report.converged:
+                w.x.array[:] = start
+                w.x.scatter_forward()
         report = replace(report, seconds=time.perf_counter() - t0)
         self._record(report)
         return report
 
-    def _iterate(self) -> NewtonReport:
+    def _iterate(self, correction: StepCorrection | None) -> NewtonReport:
         s = self.settings
         norms = [self.residual_norm()]
         damping: list[float] = []
@@ -165,22 +188,28 @@ class NewtonSolver:
             # a 2-cycle (the residual back where it was two iterations ago: an active set or a
             # fade flipping) is broken by starting this step at half length
             cycling = len(norms) >= 3 and abs(norms[-1] - norms[-3]) <= CYCLE_TOLERANCE * norms[-1]
-            step = self._damped_step(norms[-1], 0.5 if cycling else 1.0)
+            step = self._damped_step(norms[-1], 0.5 if cycling else 1.0, correction)
             if step is None:
                 return stop(False, "no damped step keeps the residual finite")
             norms.append(step[1])
             damping.append(step[0])
 
-    def _damped_step(self, norm: float, alpha: float = 1.0) -> tuple[float, float] | None:
-        """Step w -= alpha dx with the largest admissible alpha from the one given; returns
-        (alpha, new norm)."""
+    def _damped_step(
+        self, norm: float, alpha: float = 1.0, correction: StepCorrection | None = None
+    ) -> tuple[float, float] | None:
+        """Step w -= alpha dx (then corrected) with the largest admissible alpha from the one
+        given; returns (alpha, new norm)."""
         w = self.w
         before = w.x.array.copy()
         owned = w.x.index_map.size_local * w.x.block_size
-        correction = self.dx.array_r[:owned]
+        step = self.dx.array_r[:owned]
+        if correction is not None:
+            correction.begin()
         for _ in range(MAX_HALVINGS + 1):
-            w.x.array[:owned] = before[:owned] - alpha * correction
+            w.x.array[:owned] = before[:owned] - alpha * step
             w.x.scatter_forward()
+            if correction is not None:
+                correction.apply()
             trial = self.residual_norm()
             if np.isfinite(trial) and (trial <= RESIDUAL_GROWTH * norm or alpha <= MIN_DAMPING):
                 return alpha, trial

@@ -1,0 +1,58 @@
+"""The experiments' envelope (docs/robustness.md): E = 260, 480, 700 Pa; nu = 0.3-0.5; cells of
+Dc/Dp = 2, 3, 4 on the study's pipette; suction 140-700 Pa in five pressures, default settings.
+
+A scene docs/robustness.md has reaching 700 Pa must still reach it, with L rising at every
+pressure and the penetration within tolerance. A scene it has stopping must stop with the clean
+one-line report (or reach 700 Pa, then with the same checks). `make test-hard` runs all 45; CI
+runs the five hardest of those that complete."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from conftest import scene_dict
+from test_hard_cases import MAX_PENETRATION, check_clean_stop
+
+from aspiration.model.config import parse_scene
+from aspiration.run import run_scene
+
+PRESSURES_PA = [140.0, 280.0, 420.0, 560.0, 700.0]
+SCENES = list(itertools.product((260.0, 480.0, 700.0), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)))
+REACHES_700 = {
+    (260.0, 0.45, 20.0),
+    *itertools.product((480.0,), (0.3, 0.4), (15.0, 20.0)),
+    *itertools.product((480.0,), (0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
+    *itertools.product((700.0,), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
+}
+# the most states among the scenes that complete, and the smallest cells at the largest L
+CI = {(260.0, 0.45, 20.0), (700.0, 0.3, 10.0), (480.0, 0.3, 15.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
+
+
+def _param(scene):
+    E, nu, Dc = scene
+    marks = [pytest.mark.ci] if scene in CI else []
+    return pytest.param(scene, marks=marks, id=f"E{E:.0f}-nu{nu:g}-Dc{Dc:.0f}")
+
+
+@pytest.mark.hard
+@pytest.mark.parametrize("scene", [_param(s) for s in SCENES])
+def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
+    E, nu, Dc = scene
+    data = scene_dict(
+        cell__diameter_um=Dc,
+        material={"model": "elastic", "youngs_modulus_Pa": E, "poissons_ratio": nu},
+        loading__pressures_Pa=PRESSURES_PA,
+        output__fields=False,
+    )
+    result = run_scene(parse_scene(data), tmp_path)
+    print(f"\nENVELOPE {scene}: {result.status}, {len(result.states)} states; {result.message}")
+    if result.status != "completed":
+        assert scene not in REACHES_700, result.message
+        check_clean_stop(result, tmp_path)
+        return
+    requested = [s.length for s in result.states if s.requested]
+    assert len(requested) == 1 + len(PRESSURES_PA)
+    assert np.all(np.diff(requested) > 0), requested
+    assert max(s.penetration for s in result.states) <= MAX_PENETRATION

@@ -1,0 +1,62 @@
+"""The sliding correction (aspiration.solver.sliding): what it does to a trial step, and that it
+changes the Newton path, not the equilibrium."""
+
+from __future__ import annotations
+
+import dolfinx_solver  # noqa: F401
+
+import numpy as np
+import pytest
+
+from aspiration.api import Simulation
+from aspiration.model.config import parse_scene
+from aspiration.solver.sliding import SlidingCorrection
+from tests.conftest import QUICK, scene_dict
+
+
+def _pressed_on_the_lip(**sections):
+    """The quick scene solved to its one pressure: surface nodes pressed on the rounding."""
+    simulation = Simulation(parse_scene(scene_dict(**{**QUICK, **sections})))
+    solution = simulation.solve()
+    assert solution.completed, solution.message
+    return simulation, solution
+
+
+def test_a_tangential_step_is_put_back_at_its_linearised_gap():
+    """Sliding the pressed nodes a distance d along the wall tangent lifts them off the curved
+    lip by O(d^2); corrected, the gap is the linearised one to O(d^4): at least 100x closer,
+    and the uncorrected error falls at rate 2 with d."""
+    simulation, _ = _pressed_on_the_lip()
+    correction = SlidingCorrection(simulation.problem)
+    w = simulation.problem.w
+    start = w.x.array.copy()
+    correction.begin()
+    pressed = correction.gap0 < 0
+    assert pressed.sum() >= 3
+    tangent = np.column_stack([-correction.normal0[:, 1], correction.normal0[:, 0]])
+    lift, left = [], []
+    for d in (0.04, 0.02, 0.01):
+        w.x.array[:] = start
+        dofs = correction._dofs[pressed]
+        w.x.array[dofs] += d * tangent[pressed]
+        w.x.scatter_forward()
+        lifted, _ = correction._sample()
+        correction.apply()
+        corrected, _ = correction._sample()
+        lift.append(np.abs(lifted - correction.gap0)[pressed].max())  # linearised gap: unchanged
+        left.append(np.abs(corrected - correction.gap0)[pressed].max())
+    w.x.array[:] = start
+    w.x.scatter_forward()
+    rates = np.log2(np.array(lift[:-1]) / np.array(lift[1:]))
+    assert np.all(rates > 1.8), rates
+    assert all(c < 1e-2 * u for c, u in zip(left, lift)), (lift, left)
+
+
+@pytest.mark.parametrize("pressures", [[60.0], [20.0, 40.0, 60.0]])
+def test_the_equilibrium_does_not_depend_on_the_correction(pressures):
+    """The same state with and without it, in one load step or three."""
+    lengths = []
+    for on in (True, False):
+        _, solution = _pressed_on_the_lip(solver__contact__sliding_correction=on, loading__pressures_Pa=pressures)
+        lengths.append(solution.states[-1].length)
+    assert lengths[0] == pytest.approx(lengths[1], rel=1e-9)
