@@ -68,12 +68,6 @@ class PipetteProfile:
         gap = ufl.conditional(self.mouth.contains(r, z), self.mouth.distance(r, z), faces)
         return ufl.conditional(self.outer.contains(r, z), self.outer.distance(r, z), gap)
 
-    def gap_and_normal(self, x) -> tuple[ufl.core.expr.Expr, ufl.core.expr.Expr]:
-        """The gap at x and its gradient there, the wall's unit normal (pointing away from it)."""
-        point = ufl.variable(x)
-        gap = self.gap(point)
-        return gap, ufl.diff(gap, point)
-
 
 def smooth_ramp(s, band) -> ufl.core.expr.Expr:
     """max(s, 0) with a C1 cubic onset: 2 s^2/b - s^3/b^2 on [0, b], exactly s beyond."""

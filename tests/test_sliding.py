@@ -40,9 +40,9 @@ def test_a_tangential_step_is_put_back_at_its_linearised_gap():
         dofs = correction._dofs[pressed]
         w.x.array[dofs] += d * tangent[pressed]
         w.x.scatter_forward()
-        lifted, _ = correction._sample()
+        lifted, _, _ = correction._sample()
         correction.apply()
-        corrected, _ = correction._sample()
+        corrected, _, _ = correction._sample()
         lift.append(np.abs(lifted - correction.gap0)[pressed].max())  # linearised gap: unchanged
         left.append(np.abs(corrected - correction.gap0)[pressed].max())
     w.x.array[:] = start
