@@ -49,8 +49,9 @@ class SlidingCorrection:
         fdim = mesh.topology.dim - 1
         facets = problem.geometry.facet_tags.find(int(Tags.CONTACT_SURFACE))
         mesh.topology.create_connectivity(fdim, fdim + 1)
-        cells = np.unique(np.concatenate([mesh.topology.connectivity(fdim, fdim + 1).links(f) for f in facets]))
-        self._cells = cells.astype(np.int32)
+        facet_cells = mesh.topology.connectivity(fdim, fdim + 1)
+        cells = [facet_cells.links(f) for f in facets]
+        self._cells = np.unique(np.concatenate(cells)).astype(np.int32) if cells else np.zeros(0, np.int32)
         nodes = fem.locate_dofs_topological(V, fdim, facets)
         # where each surface node is first found among the cells' dofs: (cell index, local dof)
         cell_dofs = np.array([V.dofmap.cell_dofs(c) for c in self._cells])
