@@ -60,3 +60,20 @@ def test_the_equilibrium_does_not_depend_on_the_correction(pressures):
         _, solution = _pressed_on_the_lip(solver__contact__sliding_correction=on, loading__pressures_Pa=pressures)
         lengths.append(solution.states[-1].length)
     assert lengths[0] == pytest.approx(lengths[1], rel=1e-9)
+
+
+def test_a_solve_the_correction_cannot_converge_is_repeated_as_plain_newton(monkeypatch):
+    """A correction that breaks every step: each solve fails with it, is repeated as plain
+    damped Newton, and the run completes with plain Newton's L."""
+    _, plain = _pressed_on_the_lip(solver__contact__sliding_correction=False)
+
+    def scramble(self) -> int:
+        self.w.x.array[self._dofs[self._owned[:, 0], 0]] += 0.3  # throws the surface off the lip
+        self.w.x.scatter_forward()
+        return 0
+
+    monkeypatch.setattr(SlidingCorrection, "apply", scramble)
+    _, repeated = _pressed_on_the_lip()
+    loading = [r for state in repeated.states[1:] for r in state.newton]
+    assert loading and all(r.corrected_attempt is not None and not r.corrected_attempt.converged for r in loading)
+    assert repeated.states[-1].length == pytest.approx(plain.states[-1].length, rel=1e-9)
