@@ -8,6 +8,8 @@ full step is not admissible:
 - an iterate whose residual grew more than `RESIDUAL_GROWTH` times is halved too, down to
   `MIN_DAMPING`, below which the damped step is taken anyway (contact active sets can need a
   step through a worse residual, and a line search that insists on descent stalls there).
+A step correction (aspiration.solver.sliding) adjusts each trial iterate before its residual is
+measured; a solve that does not converge with it is repeated from its start without it.
 A solve that cannot go on (factorisation failed, no admissible damping, the iteration limit)
 restores the starting state and says why; `NewtonReport.trace` has every iterate's residual and
 damping for the -v log.
