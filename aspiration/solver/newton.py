@@ -154,16 +154,13 @@ class NewtonSolver:
         start = w.x.array.copy()
         self._lift = self._violates_bcs()
         report = self._iterate(self.correction)
-        if not report.converged:
-            w.x.array[:] = start
-            w.x.scatter_forward()
         if not report.converged and self.correction is not None:
             # the correction accelerates; where it does not converge, plain damped Newton may
+            self._restore(start)
             plain = self._iterate(None)
             report = replace(plain, iterations=report.iterations + plain.iterations, corrected_attempt=report)
-            if not report.converged:
-                w.x.array[:] = start
-                w.x.scatter_forward()
+        if not report.converged:
+            self._restore(start)
         report = replace(report, seconds=time.perf_counter() - t0)
         self._record(report)
         return report
@@ -219,6 +216,10 @@ class NewtonSolver:
         w.x.array[:] = before
         w.x.scatter_forward()
         return None
+
+    def _restore(self, values: np.ndarray) -> None:
+        self.w.x.array[:] = values
+        self.w.x.scatter_forward()
 
     def reject(self) -> None:
         """Count the last solve as failed: it converged to a state the caller cannot accept."""

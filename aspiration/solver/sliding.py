@@ -46,6 +46,8 @@ class SlidingCorrection:
         sampled = ufl.as_vector([gap, normal[0], normal[1], onset])
         # Lagrange interpolation points are the dofs, in the cell's dof order
         self._expression = fem.Expression(sampled, V.element.interpolation_points)
+        # every local contact facet, ghosts included (Geometry.contact_facets has the owned ones
+        # only), so that each node this rank owns is found in a cell it has
         fdim = mesh.topology.dim - 1
         facets = problem.geometry.facet_tags.find(int(Tags.CONTACT_SURFACE))
         mesh.topology.create_connectivity(fdim, fdim + 1)
@@ -53,10 +55,9 @@ class SlidingCorrection:
         cells = [facet_cells.links(f) for f in facets]
         self._cells = np.unique(np.concatenate(cells)).astype(np.int32) if cells else np.zeros(0, np.int32)
         nodes = fem.locate_dofs_topological(V, fdim, facets)
-        # where each surface node is first found among the cells' dofs: (cell index, local dof)
-        cell_dofs = np.array([V.dofmap.cell_dofs(c) for c in self._cells])
-        flat = {node: k for k, node in reversed(list(enumerate(cell_dofs.ravel())))}
-        self._where = np.array([flat[n] for n in nodes], dtype=np.int64)
+        # where each surface node first appears among the cells' dofs, as an index into eval's values
+        cell_dofs, first = np.unique(V.dofmap.list[self._cells].ravel(), return_index=True)
+        self._where = first[np.searchsorted(cell_dofs, nodes)]
         to_mixed = np.asarray(to_mixed).reshape(-1, 2)
         self._dofs = to_mixed[nodes]  # (node, component) -> dof of the mixed unknown
         self._owned = self._dofs < self.w.x.index_map.size_local * self.w.x.block_size
