@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from conftest import scene_dict
+import yaml
+from conftest import EXAMPLES, scene_dict
 
 from aspiration.model.config import ConfigError, parse_scene
 from aspiration.model.presets import PRESETS
@@ -38,3 +39,32 @@ def test_an_unknown_preset_is_one_line():
         parse_scene(scene_dict(solver={"accuracy": "precise"}))
     message = str(err.value)
     assert "\n" not in message and "solver.accuracy" in message and "reference" in message
+
+
+def _example(name: str, nu: float, accuracy: str = "default") -> dict:
+    data = yaml.safe_load((EXAMPLES / name).read_text())
+    data["material"]["poissons_ratio"] = nu
+    data["solver"] = {"accuracy": accuracy}
+    return data
+
+
+@pytest.mark.parametrize(
+    ("example", "nu", "accuracy", "layer"),
+    [
+        ("elastic.yaml", 0.4, "default", None),
+        ("elastic.yaml", 0.45, "default", None),
+        ("elastic.yaml", 0.49, "default", 0.035),
+        ("elastic.yaml", 0.5, "default", 0.035),
+        ("creep.yaml", 0.5, "default", 0.035),
+        ("biphasic.yaml", 0.49, "default", None),  # the skeleton's drained nu says nothing of the mesh
+        ("elastic.yaml", 0.5, "fast", None),
+        ("elastic.yaml", 0.5, "reference", None),  # its mouth is already finer than the layer
+    ],
+)
+def test_a_nearly_incompressible_cell_gets_the_surface_layer(example, nu, accuracy, layer):
+    assert parse_scene(_example(example, nu, accuracy)).mesh.surface_size_over_Rp == layer
+
+
+def test_the_scene_can_turn_the_surface_layer_off():
+    scene = parse_scene(scene_dict(material__poissons_ratio=0.5, mesh={"surface_size_over_Rp": None}))
+    assert scene.mesh.surface_size_over_Rp is None

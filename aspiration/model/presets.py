@@ -9,7 +9,10 @@ showed to meet each target on the examples:
 - default, 0.5%: the schema's defaults, P2/P1 triangles at mouth 0.07 Rp (0.2% on the elastic
   example; the bench now finds Q2/Q1 quads at 0.07 Rp as accurate at two thirds of the time, but
   the hard cases and the envelope of docs/robustness.md are measured on these triangles) and the
-  default time tolerances;
+  default time tolerances. A nearly incompressible cell (an elastic or viscoelastic model with
+  nu > 0.45) also gets a 0.035 Rp layer on the surface of the mouth band: without it the P1
+  pressure cannot hold J near 1 where the lip bends the surface around its rounding, and L is
+  off by up to 3.3% at nu 0.49-0.5 (docs/robustness.md), against 0.3% at nu <= 0.45;
 - reference, 0.05%: P2/P1 triangles, mouth 0.025 Rp, time tolerances 64x tighter.
 """
 
@@ -32,6 +35,10 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     },
 }
 
+# what a preset adds for a nearly incompressible cell; the reference mouth is already finer
+INCOMPRESSIBLE_MESH: dict[str, dict[str, Any]] = {"default": {"surface_size_over_Rp": 0.035}}
+NEARLY_INCOMPRESSIBLE_NU = 0.45  # the largest nu measured to keep the default mesh within 0.5%
+
 
 def apply_preset(data: Any) -> Any:
     """The raw scene with the preset's values under the keys it leaves unset. Anything that is
@@ -44,12 +51,24 @@ def apply_preset(data: Any) -> Any:
     if not preset:
         return data
     data = copy.deepcopy(data)
-    for section, values in (("mesh", preset["mesh"]), ("time_stepping", preset["time_stepping"])):
+    mesh = preset["mesh"] | (INCOMPRESSIBLE_MESH.get(name, {}) if _nearly_incompressible(data) else {})
+    for section, values in (("mesh", mesh), ("time_stepping", preset["time_stepping"])):
         if not values:
             continue
-        # a preset with values was named in `solver`, so it is a mapping
+        # time-stepping values come only from a preset named in `solver`, so it is a mapping
         target = data.setdefault("mesh", {}) if section == "mesh" else data["solver"].setdefault(section, {})
         if isinstance(target, dict):  # anything else is for the schema to reject
             for key, value in values.items():
                 target.setdefault(key, value)
     return data
+
+
+def _nearly_incompressible(data: dict) -> bool:
+    """An elastic or viscoelastic cell with nu above NEARLY_INCOMPRESSIBLE_NU. A biphasic cell
+    is left out: its skeleton's nu is the drained one (docs/robustness.md says what its undrained
+    response costs in accuracy)."""
+    material = data.get("material")
+    if not isinstance(material, dict) or material.get("model") == "biphasic":
+        return False
+    nu = material.get("poissons_ratio")
+    return isinstance(nu, (int, float)) and not isinstance(nu, bool) and nu > NEARLY_INCOMPRESSIBLE_NU
