@@ -10,6 +10,7 @@ from conftest import scene_dict
 from mpi4py import MPI
 
 from aspiration.model.config import parse_scene
+from aspiration.model.scales import Scales
 from aspiration.run import run_scene
 
 E = 480.0
@@ -109,6 +110,30 @@ def test_seating_regularisation_vanishes_from_L(tmp_path):
     default, _ = lengths(tmp_path / "a", **common)
     other, _ = lengths(tmp_path / "b", **common, solver__seating={"spring_E_per_Rp": [1.0, 1e-2, 1e-5]})
     assert np.max(np.abs(default - other)) < 1e-6
+
+
+def test_a_cell_that_slides_off_without_the_spring_gets_a_softer_rung():
+    """A small cell under a large tare/E (Dc/Dp 1.3, E 260 Pa) leaves the lip when the last rung's
+    0.1 E/Rp spring is removed; seating relaxes the spring tenfold more, and then the cell seats."""
+    from aspiration.api import Simulation
+    from aspiration.solver.driver import AspirationRun
+
+    data = scene_dict(cell__diameter_um=6.5, material__youngs_modulus_Pa=260.0, material__poissons_ratio=0.3)
+    sim = Simulation(parse_scene(data))
+    assert sim.scene.solver.seating.spring_E_per_Rp == [10.0, 0.1]
+    eq, spring = sim.equilibrium, sim.problem.knobs.spring
+    springs: list[float] = []
+    solve = eq.solve
+
+    def spy(solver=None, **kw):
+        springs.append(float(spring.value) / Scales.of(sim.scene).from_E(1.0))
+        return solve(solver, **kw)
+
+    eq.solve = spy
+    run = AspirationRun(sim.scene, sim.problem, eq, lambda state: None)
+    run.seat()  # raises SeatingFailed if it cannot
+    assert springs == pytest.approx([10.0, 0.1, 0.0, 0.01, 0.0])
+    assert run.states and run.states[0].length == 0.0
 
 
 @pytest.mark.parametrize("element", ["quadrilateral", "triangle"])

@@ -411,9 +411,10 @@ class SealSettings(Strict):
 
 class SeatingSettings(Strict):
     """The seating ladder: a weak axial spring (units of E/Rp) holds the cell while the tare pulls it
-    onto the lip; each solve starts from the last, and the ladder ends with the spring removed."""
+    onto the lip; each solve starts from the last, and the ladder ends with the spring removed (where
+    that fails, the spring is relaxed tenfold more first, down to 1e-4 E/Rp)."""
 
-    spring_E_per_Rp: Annotated[list[Positive], Field(min_length=1)] = [10.0, 1.0, 0.1, 1e-2]
+    spring_E_per_Rp: Annotated[list[Positive], Field(min_length=1)] = [10.0, 0.1]
 
 
 class SolverSettings(Strict):

@@ -5,7 +5,10 @@ singular. A weak axial spring on the whole surface holds it instead while the ta
 contact; the spring is relaxed rung by rung (`solver.seating.spring_E_per_Rp`), each solve
 starting from the last, and then removed: the tare state is solved with the loading residual,
 which has no spring, so the spring shapes the path only. A rung that fails is retried halfway (in
-ratio) from the last that converged. The tare state defines L = 0.
+ratio) from the last that converged. Where the tare state does not converge once the spring is
+removed (a small cell under a large tare/E slides off the lip), the spring is relaxed tenfold
+further, down to SOFTEST_SPRING_E_PER_RP, and the removal tried again. The tare state defines
+L = 0.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from aspiration.solver.equilibrium import Equilibrium
 from aspiration.solver.newton import NewtonReport
 
 MIN_RUNG_RATIO = 1.05  # a failed rung is split down to this ratio before seating gives up
+SOFTEST_SPRING_E_PER_RP = 1e-4  # the softest rung added when the tare state needs one
 
 
 class SeatingFailed(RuntimeError):
@@ -33,15 +37,19 @@ def seat(equilibrium: Equilibrium, scales: Scales, springs_E_per_Rp: list[float]
     for target in springs_E_per_Rp:
         reports += _relax_to(equilibrium, scales, held, target)
         held = target
-    knobs.spring.value = 0.0
-    ok, rs = equilibrium.solve(equilibrium.loading)
-    reports += rs
-    if not ok:
-        raise SeatingFailed(
-            f"seating failed: the tare state did not converge once the spring was removed (from "
-            f"{held:g} E/Rp; {rs[-1].reason})"
-        )
-    return reports
+    while True:
+        knobs.spring.value = 0.0
+        ok, rs = equilibrium.solve(equilibrium.loading)
+        reports += rs
+        if ok:
+            return reports
+        if held is None or held * 0.1 < SOFTEST_SPRING_E_PER_RP * (1 - 1e-9):
+            raise SeatingFailed(
+                f"seating failed: the tare state did not converge once the spring was removed (from "
+                f"{held:g} E/Rp; {rs[-1].reason})"
+            )
+        reports += _relax_to(equilibrium, scales, held, held * 0.1)
+        held *= 0.1
 
 
 def _relax_to(equilibrium: Equilibrium, scales: Scales, held: float | None, target: float) -> list[NewtonReport]:
