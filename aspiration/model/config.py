@@ -329,7 +329,8 @@ class MeshSettings(Strict):
     surface_size_over_Rp: Annotated[float, Field(gt=0, le=0.5)] | None = Field(
         None,
         description="a finer size on the surface of the mouth band (none: the mouth size), graded to the "
-        "mouth size over surface_depth_over_Rp: the layer the lip squeezes",
+        "mouth size over surface_depth_over_Rp: the layer the lip squeezes; solver.accuracy default sets "
+        "0.035 for an elastic or viscoelastic cell with nu > 0.45 (null turns it off)",
     )
     surface_depth_over_Rp: Annotated[float, Field(gt=0)] = 0.1
 
