@@ -18,7 +18,7 @@ from aspiration.model.config import Scene
 from aspiration.model.problem import AspirationProblem
 from aspiration.model.scales import Scales
 from aspiration.solver.equilibrium import Equilibrium
-from aspiration.solver.newton import NewtonReport
+from aspiration.solver.newton import Border, NewtonReport
 from aspiration.solver.seating import SeatingFailed, seat
 from aspiration.solver.signals import StopOnSignals, request_stop, stop_requested
 from aspiration.solver.stepping import StepTooSmall
@@ -99,15 +99,16 @@ class AspirationRun:
         return state
 
     # -- one step ------------------------------------------------------------------------------
-    def advance(self, set_knobs: Callable[[], None]) -> tuple[bool, list[NewtonReport]]:
+    def advance(self, set_knobs: Callable[[], None], border: Border | None = None) -> tuple[bool, list[NewtonReport]]:
         """Set the knobs for the next suction or time and solve from the last state (a secant
-        predictor was measured to throw the contact onto other branches). On failure the knobs
-        and the state are restored."""
+        predictor was measured to throw the contact onto other branches); with a border the
+        suction is solved for (aspiration.solver.length_control). On failure the knobs and the
+        state are restored."""
         knobs, history = self.problem.knobs, self.problem.history
         saved = (float(knobs.suction.value), None if history is None else float(history.dt.value))
         accepted = self.problem.w.x.array.copy()
         set_knobs()
-        ok, reports = self.eq.solve()
+        ok, reports = self.eq.solve(border=border)
         if not ok:
             self.problem.w.x.array[:] = accepted
             self.problem.w.x.scatter_forward()

@@ -24,7 +24,7 @@ from dataclasses import replace
 
 from aspiration.model.config import Scene
 from aspiration.model.problem import AspirationProblem
-from aspiration.solver.newton import NewtonReport, NewtonSolver
+from aspiration.solver.newton import Border, NewtonReport, NewtonSolver
 from aspiration.solver.quantities import (
     ContactState,
     FluidOutflow,
@@ -87,17 +87,21 @@ class Equilibrium:
         self.band = float(problem.contact.smoothing.value)
         self.warned_penetration = False
 
-    def solve(self, solver: NewtonSolver | None = None, *, seating: bool = False) -> tuple[bool, list[NewtonReport]]:
+    def solve(
+        self, solver: NewtonSolver | None = None, *, seating: bool = False, border: Border | None = None
+    ) -> tuple[bool, list[NewtonReport]]:
         """Newton, then the contact and seal checks; False leaves the start state intact.
-        While seating the cell may not touch yet, and the seal only shapes the path."""
+        While seating the cell may not touch yet, and the seal only shapes the path. With a
+        border (aspiration.solver.length_control) the suction is solved for too."""
         solver = solver or self.loading
         problem = self.problem
         start = problem.w.x.array.copy()
+        suction = float(problem.knobs.suction.value)
         seal = problem.knobs.seal_angle
         saved_seal = float(seal.value)
         reports: list[NewtonReport] = []
         for resolve in range(MAX_SEAL_RESOLVES + 1):
-            report = solver.solve()
+            report = solver.solve(border)
             reports.append(report)
             if not report.converged:
                 break
@@ -125,6 +129,7 @@ class Equilibrium:
         problem.w.x.array[:] = start
         problem.w.x.scatter_forward()
         seal.value = saved_seal
+        problem.knobs.suction.value = suction
         return False, reports
 
     def _move_seal(self, arc: tuple[float, float, float]) -> bool:

@@ -10,9 +10,12 @@ full step is not admissible:
   step through a worse residual, and a line search that insists on descent stalls there).
 A step correction (aspiration.solver.sliding) adjusts each trial iterate before its residual is
 measured; a solve that does not converge with it is repeated from its start without it.
-A solve that cannot go on (factorisation failed, no admissible damping, the iteration limit)
-restores the starting state and says why; `NewtonReport.trace` has every iterate's residual and
-damping for the -v log.
+A `Border` makes the load parameter one more unknown, fixed by one more equation on the state
+(aspiration.solver.length_control prescribes L and finds the suction): each iteration solves the
+bordered system by block elimination with the same factorisation, and the residual norm is
+taken with the border equation's. A solve that cannot go on (factorisation failed, no
+admissible damping, the iteration limit) restores the starting state and says why;
+`NewtonReport.trace` has every iterate's residual and damping for the -v log.
 
 Dirichlet conditions: a solve that starts off them (a displacement-controlled solve starts off
 its new boundary values) lifts the residual, so that the first step moves the whole body and
@@ -45,6 +48,21 @@ RESIDUAL_GROWTH = 2.0  # a trial iterate may raise the residual norm by at most 
 MIN_DAMPING = 1.0 / 16  # ...unless the step is already damped this far
 MAX_HALVINGS = 10  # below 2^-10 of the Newton step there is nothing left to try
 CYCLE_TOLERANCE = 1e-2  # |r_k - r_(k-2)| below this fraction of r_k: Newton is cycling
+
+
+BORDER_STEP = 1e-7  # the central difference of the residual in the load parameter (it is smooth in it)
+
+
+class Border(Protocol):
+    """The load parameter as an unknown, and the scalar equation that fixes it instead."""
+
+    def value(self) -> float: ...  # the load parameter now
+
+    def set(self, value: float) -> None: ...
+
+    def gap(self) -> float: ...  # the border equation's residual at the current state (collective)
+
+    def row(self, v: np.ndarray) -> float: ...  # the equation's gradient applied to owned dofs (collective)
 
 
 class StepCorrection(Protocol):
@@ -127,6 +145,25 @@ class NewtonSolver:
         norm = b.norm()
         return norm if np.isfinite(norm) else float("nan")
 
+    def _merit(self, border: Border | None) -> float:
+        norm = self.residual_norm()
+        return norm if border is None else float(np.hypot(norm, border.gap()))
+
+    def _load_column(self, border: Border) -> np.ndarray:
+        """dR/d(load parameter) at the current state, owned entries; leaves b as it found it."""
+        residual = self.b.array_r.copy()
+        load = border.value()
+        h = BORDER_STEP * max(1.0, abs(load))
+        border.set(load + h)
+        self.residual_norm()
+        column = self.b.array_r.copy()
+        border.set(load - h)
+        self.residual_norm()
+        column = (column - self.b.array_r) / (2 * h)
+        border.set(load)
+        self.b.array_w[:] = residual
+        return column
+
     def _violates_bcs(self) -> bool:
         if not self.bcs:
             return False
@@ -148,26 +185,26 @@ class NewtonSolver:
             return False
         return self.ksp.getPC().getFailedReason() == 0
 
-    def solve(self) -> NewtonReport:
+    def solve(self, border: Border | None = None) -> NewtonReport:
         t0 = time.perf_counter()
         w = self.w
-        start = w.x.array.copy()
+        start = w.x.array.copy(), None if border is None else border.value()
         self._lift = self._violates_bcs()
-        report = self._iterate(self.correction)
+        report = self._iterate(self.correction, border)
         if not report.converged and self.correction is not None:
             # the correction accelerates; where it does not converge, plain damped Newton may
-            self._restore(start)
-            plain = self._iterate(None)
+            self._restore(start, border)
+            plain = self._iterate(None, border)
             report = replace(plain, iterations=report.iterations + plain.iterations, corrected_attempt=report)
         if not report.converged:
-            self._restore(start)
+            self._restore(start, border)
         report = replace(report, seconds=time.perf_counter() - t0)
         self._record(report)
         return report
 
-    def _iterate(self, correction: StepCorrection | None) -> NewtonReport:
+    def _iterate(self, correction: StepCorrection | None, border: Border | None = None) -> NewtonReport:
         s = self.settings
-        norms = [self.residual_norm()]
+        norms = [self._merit(border)]
         damping: list[float] = []
 
         def stop(converged: bool, reason: str) -> NewtonReport:
@@ -181,25 +218,48 @@ class NewtonSolver:
                 return stop(True, "residual below tolerance")
             if len(damping) == s.max_iterations:
                 return stop(False, f"no convergence in {s.max_iterations} iterations")
+            column = None if border is None else self._load_column(border)
             if not self._factorise():
                 return stop(False, "the Jacobian could not be factorised")
             self.ksp.solve(self.b, self.dx)
+            load_step = 0.0 if border is None else self._border_step(border, column)
             # a 2-cycle (the residual back where it was two iterations ago: an active set or a
             # fade flipping) is broken by starting this step at half length
             cycling = len(norms) >= 3 and abs(norms[-1] - norms[-3]) <= CYCLE_TOLERANCE * norms[-1]
-            step = self._damped_step(norms[-1], 0.5 if cycling else 1.0, correction)
+            step = self._damped_step(norms[-1], 0.5 if cycling else 1.0, correction, border, load_step)
             if step is None:
                 return stop(False, "no damped step keeps the residual finite")
             norms.append(step[1])
             damping.append(step[0])
 
+    def _border_step(self, border: Border, column: np.ndarray) -> float:
+        """Block elimination of [J c; r^T 0] [dw; dl] = -[R; gap]: with a = J^-1 R and
+        y = J^-1 c, dl = (gap - r.a) / (r.y) and dw = -(a + y dl). Leaves -dw in dx, returns dl."""
+        owned = self.w.x.index_map.size_local * self.w.x.block_size
+        along = self.dx.duplicate()
+        rhs = self.b.duplicate()
+        rhs.array_w[:] = column
+        self.ksp.solve(rhs, along)
+        a, y = self.dx.array_r[:owned], along.array_r[:owned]
+        load_step = (border.gap() - border.row(a)) / border.row(y)
+        self.dx.array_w[:owned] = a + y * load_step
+        along.destroy()
+        rhs.destroy()
+        return load_step
+
     def _damped_step(
-        self, norm: float, alpha: float = 1.0, correction: StepCorrection | None = None
+        self,
+        norm: float,
+        alpha: float = 1.0,
+        correction: StepCorrection | None = None,
+        border: Border | None = None,
+        load_step: float = 0.0,
     ) -> tuple[float, float] | None:
-        """Step w -= alpha dx (then corrected) with the largest admissible alpha from the one
-        given; returns (alpha, new norm)."""
+        """Step w -= alpha dx (then corrected), and the load parameter by alpha load_step, with the
+        largest admissible alpha from the one given; returns (alpha, new norm)."""
         w = self.w
         before = w.x.array.copy()
+        load = None if border is None else border.value()
         owned = w.x.index_map.size_local * w.x.block_size
         step = self.dx.array_r[:owned]
         if correction is not None:
@@ -207,19 +267,23 @@ class NewtonSolver:
         for _ in range(MAX_HALVINGS + 1):
             w.x.array[:owned] = before[:owned] - alpha * step
             w.x.scatter_forward()
+            if border is not None:
+                border.set(load + alpha * load_step)
             if correction is not None:
                 correction.apply()
-            trial = self.residual_norm()
+            trial = self._merit(border)
             if np.isfinite(trial) and (trial <= RESIDUAL_GROWTH * norm or alpha <= MIN_DAMPING):
                 return alpha, trial
             alpha *= 0.5
-        w.x.array[:] = before
-        w.x.scatter_forward()
+        self._restore((before, load), border)
         return None
 
-    def _restore(self, values: np.ndarray) -> None:
+    def _restore(self, start: tuple[np.ndarray, float | None], border: Border | None = None) -> None:
+        values, load = start
         self.w.x.array[:] = values
         self.w.x.scatter_forward()
+        if border is not None and load is not None:
+            border.set(load)
 
     def reject(self) -> None:
         """Count the last solve as failed: it converged to a state the caller cannot accept."""

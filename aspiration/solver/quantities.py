@@ -71,7 +71,11 @@ class TipDisplacement:
         return dofs[dofs < self.problem.W.dofmap.index_map.size_local * self.problem.W.dofmap.index_map_bs]
 
     def __call__(self) -> float:
-        local = self.problem.w.x.array[self._dof]
+        return self.of(self.problem.w.x.array)
+
+    def of(self, values: np.ndarray) -> float:
+        """The tip's entry of a vector of this rank's dofs, on every rank."""
+        local = values[self._dof]
         comm = self.problem.geometry.mesh.comm
         found = comm.allreduce(local.size)
         if found != 1:

@@ -1,0 +1,145 @@
+"""Length control: where the suction cannot be continued, L is prescribed and the suction solved for.
+
+Under a prescribed suction the cell is held axially by the contact alone, and the tangent is
+nearly singular in its rigid axial shift (docs/robustness.md measures its smallest singular
+value at 2e-5 next to a small cell's stop). With L prescribed instead (the tip's axial
+displacement, one dof) that mode is pinned and the suction is the unknown: the bordered Newton
+of aspiration.solver.newton. The continuation falls back on it where pressure control would
+stop, steps L up and watches the suction the cell needs:
+
+- it comes back up to the target pressure: the run lands on the target by the secant in L
+  and goes on under pressure control. That was Newton failing, not the model;
+- it peaks and falls `LIMIT_DROP` below the peak: a limit point of the model. Past the peak a
+  larger suction has no equilibrium nearby, so the cell is drawn in (the small cell's case), and
+  the run stops saying so, with the peak;
+- neither within `SPAN_OVER_RP` of L, or the length-controlled solve fails too: the run stops as
+  pressure control would have, with what was found.
+
+Every length-controlled state is kept (not requested): the CSV has the suction falling past a
+limit point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from aspiration.model.problem import Knobs
+from aspiration.model.scales import Scales
+from aspiration.solver.quantities import TipDisplacement
+
+if TYPE_CHECKING:
+    from aspiration.solver.driver import AspirationRun, State
+
+LIMIT_DROP = 0.2  # the suction this far below its peak along L: a limit point (a snap of the mesh dips ~5%)
+SPAN_OVER_RP = 1.0  # how far L is followed without the suction coming back or falling
+STEP_OVER_MOUTH = 0.5  # the first L step, in mouth element sizes; the largest is one element
+MIN_STEP_OVER_MOUTH = 1.0 / 64
+LANDING_TOLERANCE = 1e-10  # |suction - target| / target at which the secant in L has landed
+MAX_LANDING_STEPS = 30
+
+
+@dataclass
+class TipLength:
+    """The border that prescribes L: the tip's displacement from the tare = target
+    (aspiration.solver.newton.Border)."""
+
+    knobs: Knobs
+    tip: TipDisplacement
+    tare_tip: float
+    target: float = 0.0
+
+    def value(self) -> float:
+        return float(self.knobs.suction.value)
+
+    def set(self, value: float) -> None:
+        self.knobs.suction.value = value
+
+    def gap(self) -> float:
+        return self.tip() - self.tare_tip - self.target
+
+    def row(self, v: np.ndarray) -> float:
+        return self.tip.of(v)
+
+
+@dataclass(frozen=True)
+class LengthOutcome:
+    landed: bool  # on the target pressure: pressure control goes on from there
+    message: str = ""  # why not: appended to the stop's message
+
+
+def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
+    """From the last state, where pressure control stopped short of a larger `target`
+    (nondimensional suction): step L up until the suction needed reaches target, then land on
+    it; or stop where the suction falls past a peak."""
+    sc = run.scales
+    border = TipLength(run.problem.knobs, run.eq.tip, run.tare_tip)
+    mouth = run.scene.mesh.scaled(run.scene.mesh.mouth_size_over_Rp)
+    step, smallest = STEP_OVER_MOUTH * mouth, MIN_STEP_OVER_MOUTH * mouth
+    start = peak = run.states[-1]
+    while run.states[-1].length < start.length + SPAN_OVER_RP:
+        below = run.states[-1]
+        border.target = below.length + step
+        ok, reports = run.advance(lambda: None, border=border)
+        if not ok:
+            step *= 0.5
+            if step < smallest:
+                return LengthOutcome(False, _found(sc, start, peak, "and then the length-controlled solve failed"))
+            continue
+        state = run.record(reports, requested=False)
+        if state.suction >= target:
+            return _land(run, border, below, state, target)
+        if state.suction > peak.suction:
+            peak = state
+        elif peak.suction - state.suction > LIMIT_DROP * peak.suction:
+            return LengthOutcome(False, _limit(sc, peak, state))
+        step = min(1.5 * step, mouth)
+    return LengthOutcome(False, _found(sc, start, peak, f"over {SPAN_OVER_RP:g} Rp of L"))
+
+
+def _land(run: AspirationRun, border: TipLength, below: State, above: State, target: float) -> LengthOutcome:
+    """Regula falsi in L (Illinois) between two states whose suctions bracket target, then the
+    target itself under pressure control, from next to it."""
+    knobs = run.problem.knobs
+    low, high = below.suction - target, above.suction - target
+    low_L, high_L = below.length, above.length
+    side = 0
+    for _ in range(MAX_LANDING_STEPS):
+        if min(-low, high) <= LANDING_TOLERANCE * target:
+            break
+        border.target = (low_L * high - high_L * low) / (high - low)
+        ok, reports = run.advance(lambda: None, border=border)
+        if not ok:
+            return LengthOutcome(False, "; the length-controlled landing on the target failed")
+        state = run.record(reports, requested=False)
+        miss = state.suction - target
+        if miss < 0:
+            low, low_L = miss, state.length
+            high *= 0.5 if side < 0 else 1.0  # Illinois: the end kept twice counts half
+            side = -1
+        else:
+            high, high_L = miss, state.length
+            low *= 0.5 if side > 0 else 1.0
+            side = 1
+    ok, reports = run.advance(lambda: setattr(knobs.suction, "value", target))
+    if not ok:
+        return LengthOutcome(False, "; pressure control did not converge next to the landed state")
+    run.record(reports, requested=True)
+    return LengthOutcome(True)
+
+
+def _limit(sc: Scales, peak: State, now: State) -> str:
+    return (
+        f"; with L prescribed instead, the suction the cell holds peaks at dp = {sc.to_Pa(peak.suction):.4g} Pa "
+        f"(L/Rp = {peak.length:.4g}) and falls to {sc.to_Pa(now.suction):.4g} Pa at L/Rp = {now.length:.4g}: a limit "
+        "point of the model, past which the cell is drawn in (docs/robustness.md)"
+    )
+
+
+def _found(sc: Scales, start: State, peak: State, why: str) -> str:
+    if peak is start:
+        return f"; with L prescribed the suction did not come back up, {why}"
+    reached = f"dp = {sc.to_Pa(peak.suction):.4g} Pa (L/Rp = {peak.length:.4g})"
+    return f"; with L prescribed the suction came back up to {reached}, {why}"
