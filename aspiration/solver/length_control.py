@@ -86,7 +86,7 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
         if not ok:
             step *= 0.5
             if step < smallest:
-                return LengthOutcome(False, _found(sc, start, peak, "and then the length-controlled solve failed"))
+                return LengthOutcome(False, _found(sc, start, peak, "and then the length-controlled solve failed too"))
             continue
         state = run.record(reports, requested=False)
         if state.suction >= target:
@@ -140,6 +140,6 @@ def _limit(sc: Scales, peak: State, now: State) -> str:
 
 def _found(sc: Scales, start: State, peak: State, why: str) -> str:
     if peak is start:
-        return f"; with L prescribed the suction did not come back up, {why}"
-    reached = f"dp = {sc.to_Pa(peak.suction):.4g} Pa (L/Rp = {peak.length:.4g})"
-    return f"; with L prescribed the suction came back up to {reached}, {why}"
+        return f"; with L prescribed the suction did not rise above that, {why}"
+    rose = f"dp = {sc.to_Pa(peak.suction):.4g} Pa (L/Rp = {peak.length:.4g})"
+    return f"; with L prescribed the suction rose to {rose}, {why}"

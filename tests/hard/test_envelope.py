@@ -21,13 +21,15 @@ from aspiration.run import run_scene
 PRESSURES_PA = [140.0, 280.0, 420.0, 560.0, 700.0]
 SCENES = list(itertools.product((260.0, 480.0, 700.0), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)))
 REACHES_700 = {
-    (260.0, 0.45, 20.0),
+    (260.0, 0.3, 20.0),
+    *itertools.product((260.0,), (0.45, 0.49, 0.5), (15.0, 20.0)),
     *itertools.product((480.0,), (0.3, 0.4), (15.0, 20.0)),
     *itertools.product((480.0,), (0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
     *itertools.product((700.0,), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
 }
-# the most states among the scenes that complete, and the smallest cells at the largest L
-CI = {(260.0, 0.45, 20.0), (700.0, 0.3, 10.0), (480.0, 0.3, 15.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
+# the softest incompressible cell (the surface layer), one that needs length control, and the
+# smallest cells at the largest L
+CI = {(260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
 
 
 def _param(scene):

@@ -13,6 +13,7 @@ import yaml
 from conftest import EXAMPLES, scene_dict
 
 from aspiration.model.config import parse_scene
+from aspiration.model.scales import Scales
 from aspiration.run import run_scene
 
 E = 480.0
@@ -128,7 +129,8 @@ def check_clean_stop(result, directory):
 def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
     changes = CASES[name]
     data = scene_dict(**{"output__fields": False, **changes})
-    result = run_scene(parse_scene(data), tmp_path)
+    scene = parse_scene(data)
+    result = run_scene(scene, tmp_path)
     reached = max((s.length for s in result.states), default=0.0)
     record_property("outcome", f"{result.status}: max L/Rp = {reached:.3f}; {result.message}")
     print(f"\nHARD {name}: {result.status}, max L/Rp = {reached:.3f}, states = {len(result.states)}; {result.message}")
@@ -141,6 +143,10 @@ def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
         assert reached >= MUST_REACH[name]
         first = next(i for i, s in enumerate(result.states) if s.length >= MUST_REACH[name])
         check_physics(result.states[: first + 1], None, max_penetration)
+    if name == "Dc/Dp = 1.3":  # drawn in: docs/robustness.md shows the peak converge with the mesh
+        assert result.status == "failed" and "a limit point of the model" in result.message
+        peak_Pa = Scales.of(scene).to_Pa(max(s.suction for s in result.states))
+        assert 69.0 < peak_Pa < 72.0
     if name == "release after a long hold" and result.status == "completed":
         assert result.states[-1].length < 0.05  # recovers (Rp)
 
