@@ -1,5 +1,6 @@
 """Length control (aspiration.solver.length_control): the bordered Newton with L prescribed finds
-the suction of the pressure-controlled equilibrium, and the continuation falls back on it."""
+the suction of the pressure-controlled equilibrium, and the continuation falls back on it. The `mpi` tests also run under
+mpirun -n 2."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ def _run(**sections) -> AspirationRun:
     return run
 
 
+@pytest.mark.mpi
 @pytest.mark.parametrize("pressure_Pa", [60.0, 200.0, 400.0])
 def test_the_length_of_an_equilibrium_gives_back_its_suction(pressure_Pa):
     """Solve to 0.8 and then 1.0 times a pressure; go back to the first state and prescribe the
@@ -56,6 +58,7 @@ def test_a_failed_bordered_solve_restores_the_state_and_the_suction(monkeypatch)
     assert float(run.problem.knobs.suction.value) == before[1]
 
 
+@pytest.mark.mpi
 def test_where_pressure_control_gives_up_length_control_reaches_the_target(monkeypatch):
     """Pressure control made to fail above 100 Pa: the run still lands on 150 Pa, by steps in
     L and the secant onto the target, with the L of pressure control alone (1e-6)."""
