@@ -1,6 +1,6 @@
 """Length control (aspiration.solver.length_control): the bordered Newton with L prescribed finds
-the suction of the pressure-controlled equilibrium, and the continuation falls back on it. The `mpi` tests also run under
-mpirun -n 2."""
+the suction of the pressure-controlled equilibrium, and the continuation falls back on it.
+The `mpi` tests also run under mpirun -n 2."""
 
 from __future__ import annotations
 
