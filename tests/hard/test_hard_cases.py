@@ -36,7 +36,9 @@ CASES = {
     # name: (scene changes, what a converged run must also satisfy)
     "large aspiration L/Rp >= 3": LARGE_ASPIRATION,
     "dp/E = 2": dict(material=ELASTIC, loading__pressures_Pa=[dp(1.0), dp(2.0)]),
-    "nu = 0.5 exactly": dict(material={**ELASTIC, "poissons_ratio": 0.5}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
+    "nu = 0.5 exactly": dict(
+        material={**ELASTIC, "poissons_ratio": 0.5}, loading__pressures_Pa=[dp(0.5), dp(1.0), dp(2.0)]
+    ),
     "nu = 0.499": dict(material={**ELASTIC, "poissons_ratio": 0.499}, loading__pressures_Pa=[dp(0.5), dp(1.0)]),
     "Dc/Dp = 1.3": dict(material=ELASTIC, cell__diameter_um=6.5, loading__pressures_Pa=[dp(0.25), dp(0.5)]),
     "sharp corner rf = 0.02 Rp": dict(
