@@ -105,9 +105,9 @@ def _land(run: AspirationRun, border: TipLength, below: State, above: State, tar
     knobs = run.problem.knobs
     low, high = below.suction - target, above.suction - target
     low_L, high_L = below.length, above.length
-    side = 0
+    side, miss = 0, high  # Illinois halves low and high: the last state's own miss decides
     for _ in range(MAX_LANDING_STEPS):
-        if min(-low, high) <= LANDING_TOLERANCE * target:
+        if abs(miss) <= LANDING_TOLERANCE * target:
             break
         border.target = (low_L * high - high_L * low) / (high - low)
         ok, reports = run.advance(lambda: None, border=border)
