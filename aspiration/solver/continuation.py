@@ -2,10 +2,11 @@
 
 `StepController` (aspiration.solver.stepping) proposes the increment in dp/E from the Newton effort of
 the last steps, cuts back after a failure and never steps past a requested pressure. Pressures
-may come in any order: a decreasing target is continued downward (unloading). Where the
-increment toward a larger pressure falls below its minimum, L is prescribed instead and the
-suction solved for (aspiration.solver.length_control), until the target is reached or the
-suction is shown to peak.
+may come in any order: a decreasing target is continued downward (unloading). Where a failure
+would cut the increment toward a larger pressure below LENGTH_CONTROL_BELOW, L is prescribed
+instead and the suction solved for (aspiration.solver.length_control), until the target is
+reached or the suction is shown to peak. Where length control gives up, pressure control goes
+on from the state it reached, and is not handed over again from that same state.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from aspiration.solver.driver import RunFailed
 from aspiration.solver.length_control import follow_length
 from aspiration.solver.newton import newton_effort
 from aspiration.solver.stepping import StepController
+
+LENGTH_CONTROL_BELOW = 1e-2  # dp/E: a failure that would cut the increment below this hands over to L
 
 if TYPE_CHECKING:
     from aspiration.solver.driver import AspirationRun
@@ -31,7 +34,9 @@ def continue_through(run: AspirationRun, pressures_Pa: list[float]) -> None:
 
 def continue_to(run: AspirationRun, target: float, controller: StepController) -> None:
     """Continue the suction to target (nondimensional) at frozen time."""
-    knobs, sc = run.problem.knobs, run.scales
+    knobs, sc, stepping = run.problem.knobs, run.scales, run.scene.solver.stepping
+    handed_over_at = None  # the state from which length control last gave up
+    note = ""  # what it found, for the stop's message
     while True:
         current = float(knobs.suction.value)
         remaining = sc.to_over_E(target - current)
@@ -40,19 +45,27 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
         increment = controller.propose(remaining)
         new = target if abs(increment) == abs(remaining) else current + sc.from_E(increment)
         ok, reports = run.advance(lambda s=new: setattr(knobs.suction, "value", s))
-        if not ok:
-            try:
-                run.failed(
-                    controller, increment, f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa", reports
-                )
-            except RunFailed as stop:
-                if target < current:
-                    raise
-                outcome = follow_length(run, target)
-                if not outcome.landed:
-                    raise RunFailed(f"{stop}{outcome.message}") from None
-                controller.increment = run.scene.solver.stepping.initial_increment
-                return
+        if ok:
+            controller.succeeded(newton_effort(reports))
+            run.record(reports, requested=math.isclose(new, target, rel_tol=1e-12))
             continue
-        controller.succeeded(newton_effort(reports))
-        run.record(reports, requested=math.isclose(new, target, rel_tol=1e-12))
+        where, goal = f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa"
+        small = abs(increment) * stepping.cutback < LENGTH_CONTROL_BELOW
+        if small and target > current and handed_over_at is not run.states[-1]:
+            handed_over_at = run.states[-1]
+            outcome = follow_length(run, target)
+            if outcome.landed:
+                controller.increment = stepping.initial_increment
+                return
+            note = outcome.message
+            if outcome.limit:
+                raise RunFailed(
+                    f"continuation stopped at {where} (L/Rp = {handed_over_at.length:.4g}) on the way to {goal}{note}"
+                )
+            if run.states[-1] is not handed_over_at:
+                handed_over_at = run.states[-1]
+                continue  # pressure control tries again from where length control got
+        try:
+            run.failed(controller, increment, where, goal, reports)
+        except RunFailed as stop:
+            raise RunFailed(f"{stop}{note}") from None

@@ -68,6 +68,7 @@ class TipLength:
 class LengthOutcome:
     landed: bool  # on the target pressure: pressure control goes on from there
     message: str = ""  # why not: appended to the stop's message
+    limit: bool = False  # the suction peaked and fell: a limit point of the model
 
 
 def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
@@ -94,7 +95,7 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
         if state.suction > peak.suction:
             peak = state
         elif peak.suction - state.suction > LIMIT_DROP * peak.suction:
-            return LengthOutcome(False, _limit(sc, peak, state))
+            return LengthOutcome(False, _limit(sc, peak, state), limit=True)
         step = min(1.5 * step, mouth)
     return LengthOutcome(False, _found(sc, start, peak, f"over {SPAN_OVER_RP:g} Rp of L"))
 
