@@ -79,7 +79,11 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
     border = TipLength(run.problem.knobs, run.eq.tip, run.tare_tip)
     mouth = run.scene.mesh.scaled(run.scene.mesh.mouth_size_over_Rp)
     step, smallest = STEP_OVER_MOUTH * mouth, MIN_STEP_OVER_MOUTH * mouth
-    start = peak = run.states[-1]
+    start = run.states[-1]
+    # the peak so far on the way to target: an earlier hand-over may have passed it already
+    since = max((i for i, state in enumerate(run.states) if state.requested), default=0)
+    peak = max(run.states[since:], key=lambda state: state.suction)
+    highest = start  # this hand-over's, for the message
     while run.states[-1].length < start.length + SPAN_OVER_RP:
         below = run.states[-1]
         border.target = below.length + step
@@ -87,17 +91,20 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
         if not ok:
             step *= 0.5
             if step < smallest:
-                return LengthOutcome(False, _found(sc, start, peak, "and then the length-controlled solve failed too"))
+                return LengthOutcome(
+                    False, _found(sc, start, highest, "and then the length-controlled solve failed too")
+                )
             continue
         state = run.record(reports, requested=False)
         if state.suction >= target:
             return _land(run, border, below, state, target)
+        highest = max(highest, state, key=lambda s: s.suction)
         if state.suction > peak.suction:
             peak = state
         elif peak.suction - state.suction > LIMIT_DROP * peak.suction:
             return LengthOutcome(False, _limit(sc, peak, state), limit=True)
         step = min(1.5 * step, mouth)
-    return LengthOutcome(False, _found(sc, start, peak, f"over {SPAN_OVER_RP:g} Rp of L"))
+    return LengthOutcome(False, _found(sc, start, highest, f"over {SPAN_OVER_RP:g} Rp of L"))
 
 
 def _land(run: AspirationRun, border: TipLength, below: State, above: State, target: float) -> LengthOutcome:
@@ -139,8 +146,8 @@ def _limit(sc: Scales, peak: State, now: State) -> str:
     )
 
 
-def _found(sc: Scales, start: State, peak: State, why: str) -> str:
-    if peak is start:
+def _found(sc: Scales, start: State, highest: State, why: str) -> str:
+    if highest is start:
         return f"; with L prescribed the suction did not rise above that, {why}"
-    rose = f"dp = {sc.to_Pa(peak.suction):.4g} Pa (L/Rp = {peak.length:.4g})"
+    rose = f"dp = {sc.to_Pa(highest.suction):.4g} Pa (L/Rp = {highest.length:.4g})"
     return f"; with L prescribed the suction rose to {rose}, {why}"
