@@ -61,7 +61,8 @@ def test_a_failed_bordered_solve_restores_the_state_and_the_suction(monkeypatch)
 @pytest.mark.mpi
 def test_where_pressure_control_gives_up_length_control_reaches_the_target(monkeypatch):
     """Pressure control made to fail above 100 Pa: the run still lands on 150 Pa, by steps in
-    L and the secant onto the target, with the L of pressure control alone (1e-6)."""
+    L and the secant onto the target, with the L of pressure control alone (1e-6), and the
+    states it keeps have L rising."""
     alone = _run()
     continuation.continue_through(alone, [150.0])
     run = _run()
@@ -83,7 +84,8 @@ def test_where_pressure_control_gives_up_length_control_reaches_the_target(monke
     assert landing and run.states[-1].requested
     assert run.scales.to_Pa(run.states[-1].suction) == pytest.approx(150.0, rel=1e-12)
     assert run.states[-1].length == pytest.approx(alone.states[-1].length, rel=1e-6)
-    assert sum(not s.requested and s.suction > held for s in run.states) >= 2  # steps in L, then the secant
+    assert any(not s.requested and s.suction > held for s in run.states)  # the steps in L
+    assert all(b.length > a.length for a, b in zip(run.states, run.states[1:]))  # the secant's iterates are not kept
 
 
 def test_a_suction_that_peaks_and_falls_is_reported_as_a_limit_point(monkeypatch):

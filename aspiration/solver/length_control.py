@@ -85,7 +85,7 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
     peak = max(run.states[since:], key=lambda state: state.suction)
     highest = start  # this hand-over's, for the message
     while run.states[-1].length < start.length + SPAN_OVER_RP:
-        below = run.states[-1]
+        below, saved = run.states[-1], run.problem.w.x.array.copy()
         border.target = below.length + step
         ok, reports = run.advance(lambda: None, border=border)
         if not ok:
@@ -95,9 +95,9 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
                     False, _found(sc, start, highest, "and then the length-controlled solve failed too")
                 )
             continue
+        if border.value() >= target:  # past the target: not kept, so that L stays monotone
+            return _land(run, border, below, saved, reports, target)
         state = run.record(reports, requested=False)
-        if state.suction >= target:
-            return _land(run, border, below, state, target)
         highest = max(highest, state, key=lambda s: s.suction)
         if state.suction > peak.suction:
             peak = state
@@ -107,33 +107,41 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
     return LengthOutcome(False, _found(sc, start, highest, f"over {SPAN_OVER_RP:g} Rp of L"))
 
 
-def _land(run: AspirationRun, border: TipLength, below: State, above: State, target: float) -> LengthOutcome:
-    """Regula falsi in L (Illinois) between two states whose suctions bracket target, then the
-    target itself under pressure control, from next to it."""
-    knobs = run.problem.knobs
-    low, high = below.suction - target, above.suction - target
-    low_L, high_L = below.length, above.length
-    side, miss = 0, high  # Illinois halves low and high: the last state's own miss decides
+def _land(
+    run: AspirationRun, border: TipLength, below: State, saved: np.ndarray, reports: list, target: float
+) -> LengthOutcome:
+    """Regula falsi in L (Illinois) between `below` and the current solve, whose suctions bracket
+    target, then the target itself under pressure control from next to it. Only the state at
+    the target is kept: on failure the state goes back to `below` (`saved`)."""
+    knobs, w = run.problem.knobs, run.problem.w
+    low, high = below.suction - target, border.value() - target
+    low_L, high_L = below.length, border.target
+    side, miss, ok = 0, high, True  # Illinois halves low and high: the last solve's own miss decides
     for _ in range(MAX_LANDING_STEPS):
         if abs(miss) <= LANDING_TOLERANCE * target:
             break
         border.target = (low_L * high - high_L * low) / (high - low)
-        ok, reports = run.advance(lambda: None, border=border)
+        ok, more = run.advance(lambda: None, border=border)
+        reports = reports + more
         if not ok:
-            return LengthOutcome(False, "; the length-controlled landing on the target failed")
-        state = run.record(reports, requested=False)
-        miss = state.suction - target
+            break
+        miss = border.value() - target
         if miss < 0:
-            low, low_L = miss, state.length
+            low, low_L = miss, border.target
             high *= 0.5 if side < 0 else 1.0  # Illinois: the end kept twice counts half
             side = -1
         else:
-            high, high_L = miss, state.length
+            high, high_L = miss, border.target
             low *= 0.5 if side > 0 else 1.0
             side = 1
-    ok, reports = run.advance(lambda: setattr(knobs.suction, "value", target))
+    if ok:
+        ok, more = run.advance(lambda: setattr(knobs.suction, "value", target))
+        reports = reports + more
     if not ok:
-        return LengthOutcome(False, "; pressure control did not converge next to the landed state")
+        w.x.array[:] = saved
+        w.x.scatter_forward()
+        knobs.suction.value = below.suction
+        return LengthOutcome(False, "; the length-controlled landing on the target failed")
     run.record(reports, requested=True)
     return LengthOutcome(True)
 
