@@ -12,11 +12,13 @@ stop, steps L up and watches the suction the cell needs:
 - it peaks and falls `LIMIT_DROP` below the peak: a limit point of the model. Past the peak a
   larger suction has no equilibrium nearby, so the cell is drawn in (the small cell's case), and
   the run stops saying so, with the peak;
-- neither within `SPAN_OVER_RP` of L, or the length-controlled solve fails too: the run stops as
-  pressure control would have, with what was found.
+- neither within `SPAN_OVER_RP` of L, or the length-controlled solve fails too: pressure control
+  goes on from the last state kept (aspiration.solver.continuation), and a stop's message
+  carries what was found.
 
-Every length-controlled state is kept (not requested): the CSV has the suction falling past a
-limit point.
+Every step in L is kept (not requested), so the CSV has the suction falling past a limit point;
+the step that overshoots the target and the secant's iterates are not, so L rises through
+what is kept.
 """
 
 from __future__ import annotations
