@@ -178,6 +178,14 @@ def test_every_figure_writes_micrometres_one_way(creep, tmp_path, monkeypatch):
     assert not [text for text in texts if re.search(r"\bum\b", text)]
 
 
+def test_the_sweep_picture_leaves_out_a_scene_still_running(creep, tmp_path):
+    """A scene with states but no summary.json yet (another rank is still solving it)."""
+    running = tmp_path / "running"
+    running.mkdir()
+    (running / "aspiration.csv").write_text((creep / "aspiration.csv").read_text())
+    assert plots.plot_sweep([("creep", creep), ("running", running)], tmp_path / "sweep.png").exists()
+
+
 # -- ParaView: fields.pvd -----------------------------------------------------------------------
 
 

@@ -647,13 +647,15 @@ def plot_sweep(scenes: list[tuple[str, Path]], path: Path) -> Path:
     """sweep.png: L/Rp of every scene (label, results directory) on one set of axes, against
     dp/E (the total suction over the scene's E) for equilibria or against time for protocols;
     the requested states as markers on the thin line of the continuation. Scenes that wrote no
-    state yet are left out."""
+    state yet, or no summary yet (still running), are left out."""
     fig, ax = plt.subplots(figsize=(7.0, 4.6), constrained_layout=True)
     kinds = set()
     for n, (label, directory) in enumerate(scenes):
         try:
             columns, summary = read_results(directory)
         except ResultsError:
+            continue
+        if "inputs" not in summary:  # its summary.json comes when the run ends
             continue
         protocol = not np.all(np.isnan(columns["time_s"]))
         kinds.add(protocol)

@@ -508,6 +508,7 @@ def run_sweep(run: SweepRun, *, force: bool = False, retry_failed: bool = False,
                 interrupted, failed = _run_group(run, pending, group, world.rank // size, world.size // size, stop)
             finally:
                 group.Free()
+    world.barrier()  # every group's last scene is written before rank 0 reads them all
     # failed rows kept from earlier runs count as much as this run's: a rerun with nothing left
     # to do is not a success while sweep.csv holds a scene that did not complete
     if world.rank == 0 and _report(run) > 0:
