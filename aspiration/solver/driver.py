@@ -12,6 +12,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
 from mpi4py import MPI
 
 from aspiration.model.config import Scene
@@ -104,19 +105,26 @@ class AspirationRun:
         predictor was measured to throw the contact onto other branches); with a border the
         suction is solved for (aspiration.solver.length_control). On failure the knobs and the
         state are restored."""
-        knobs, history = self.problem.knobs, self.problem.history
-        saved = (float(knobs.suction.value), None if history is None else float(history.dt.value))
-        accepted = self.problem.w.x.array.copy()
+        saved = self.snapshot()
         set_knobs()
         ok, reports = self.eq.solve(border=border)
         if not ok:
-            self.problem.w.x.array[:] = accepted
-            self.problem.w.x.scatter_forward()
-            knobs.suction.value = saved[0]
-            if history is not None:
-                history.dt.value = saved[1]
-            return False, reports
-        return True, reports
+            self.restore(saved)
+        return ok, reports
+
+    def snapshot(self) -> tuple[np.ndarray, float, float | None]:
+        """The state and the knobs a step changes: to go back to with `restore`."""
+        history = self.problem.history
+        dt = None if history is None else float(history.dt.value)
+        return self.problem.w.x.array.copy(), float(self.problem.knobs.suction.value), dt
+
+    def restore(self, saved: tuple[np.ndarray, float, float | None]) -> None:
+        values, suction, dt = saved
+        self.problem.w.x.array[:] = values
+        self.problem.w.x.scatter_forward()
+        self.problem.knobs.suction.value = suction
+        if dt is not None:
+            self.problem.history.dt.value = dt
 
     def forget_rates(self) -> None:
         """The rate jumps here (a segment boundary, a pressure step): no error estimate across it."""

@@ -87,7 +87,7 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
     peak = max(run.states[since:], key=lambda state: state.suction)
     highest = start  # this hand-over's, for the message
     while run.states[-1].length < start.length + SPAN_OVER_RP:
-        below, saved = run.states[-1], run.problem.w.x.array.copy()
+        below, saved = run.states[-1], run.snapshot()
         border.target = below.length + step
         ok, reports = run.advance(lambda: None, border=border)
         if not ok:
@@ -110,12 +110,12 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
 
 
 def _land(
-    run: AspirationRun, border: TipLength, below: State, saved: np.ndarray, reports: list, target: float
+    run: AspirationRun, border: TipLength, below: State, saved: tuple, reports: list, target: float
 ) -> LengthOutcome:
     """Regula falsi in L (Illinois) between `below` and the current solve, whose suctions bracket
     target, then the target itself under pressure control from next to it. Only the state at
     the target is kept: on failure the state goes back to `below` (`saved`)."""
-    knobs, w = run.problem.knobs, run.problem.w
+    knobs = run.problem.knobs
     low, high = below.suction - target, border.value() - target
     low_L, high_L = below.length, border.target
     side, miss, ok = 0, high, True  # Illinois halves low and high: the last solve's own miss decides
@@ -140,9 +140,7 @@ def _land(
         ok, more = run.advance(lambda: setattr(knobs.suction, "value", target))
         reports = reports + more
     if not ok:
-        w.x.array[:] = saved
-        w.x.scatter_forward()
-        knobs.suction.value = below.suction
+        run.restore(saved)
         return LengthOutcome(False, "; the length-controlled landing on the target failed")
     run.record(reports, requested=True)
     return LengthOutcome(True)

@@ -126,6 +126,7 @@ class NewtonSolver:
         self.A = fem_petsc.create_matrix(self.jacobian_form)
         self.b = fem_petsc.create_vector(w.function_space)
         self.dx = self.A.createVecRight()
+        self._column, self._along = self.b.duplicate(), self.A.createVecRight()  # a border's extra solve
         self.ksp = _lu_solver(self.A, prefix, linear_solver)
         self.stats = SolverStats()
         self._lift = bool(self.bcs)  # whether this solve started off the Dirichlet conditions
@@ -236,15 +237,11 @@ class NewtonSolver:
         """Block elimination of [J c; r^T 0] [dw; dl] = -[R; gap]: with a = J^-1 R and
         y = J^-1 c, dl = (gap - r.a) / (r.y) and dw = -(a + y dl). Leaves -dw in dx, returns dl."""
         owned = self.w.x.index_map.size_local * self.w.x.block_size
-        along = self.dx.duplicate()
-        rhs = self.b.duplicate()
-        rhs.array_w[:] = column
-        self.ksp.solve(rhs, along)
-        a, y = self.dx.array_r[:owned], along.array_r[:owned]
+        self._column.array_w[:] = column
+        self.ksp.solve(self._column, self._along)
+        a, y = self.dx.array_r[:owned], self._along.array_r[:owned]
         load_step = (border.gap() - border.row(a)) / border.row(y)
         self.dx.array_w[:owned] = a + y * load_step
-        along.destroy()
-        rhs.destroy()
         return load_step
 
     def _damped_step(

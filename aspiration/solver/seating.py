@@ -20,7 +20,8 @@ from aspiration.solver.equilibrium import Equilibrium
 from aspiration.solver.newton import NewtonReport
 
 MIN_RUNG_RATIO = 1.05  # a failed rung is split down to this ratio before seating gives up
-SOFTEST_SPRING_E_PER_RP = 1e-4  # the softest rung added when the tare state needs one
+SOFTER = 0.1  # the rung added when the tare state does not converge without the spring...
+SOFTEST_SPRING_E_PER_RP = 1e-4  # ...down to this
 
 
 class SeatingFailed(RuntimeError):
@@ -43,13 +44,14 @@ def seat(equilibrium: Equilibrium, scales: Scales, springs_E_per_Rp: list[float]
         reports += rs
         if ok:
             return reports
-        if held is None or held * 0.1 < SOFTEST_SPRING_E_PER_RP * (1 - 1e-9):
+        softer = None if held is None else held * SOFTER
+        if softer is None or softer < SOFTEST_SPRING_E_PER_RP * (1 - 1e-9):
             raise SeatingFailed(
                 f"seating failed: the tare state did not converge once the spring was removed (from "
                 f"{held:g} E/Rp; {rs[-1].reason})"
             )
-        reports += _relax_to(equilibrium, scales, held, held * 0.1)
-        held *= 0.1
+        reports += _relax_to(equilibrium, scales, held, softer)
+        held = softer
 
 
 def _relax_to(equilibrium: Equilibrium, scales: Scales, held: float | None, target: float) -> list[NewtonReport]:
