@@ -1,5 +1,3 @@
-import sys
+from aspiration.cli import entry
 
-from aspiration.cli import main
-
-sys.exit(main())
+entry()

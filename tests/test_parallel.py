@@ -101,3 +101,23 @@ def test_creep_is_the_same_on_any_number_of_ranks(model):
     parallel, serial = creep(MPI.COMM_WORLD), creep(MPI.COMM_SELF)
     assert len(parallel) == len(serial)
     assert np.allclose(parallel, serial, rtol=1e-8, atol=1e-12)
+
+
+def test_an_exception_on_one_rank_ends_the_mpirun_job(tmp_path):
+    """Without the hook rank 0 would wait in the barrier for ever (the timeout fails the test)."""
+    mpirun = mpirun_or_skip()
+    script = tmp_path / "raise_on_rank_1.py"
+    script.write_text(
+        "from aspiration.cli import abort_all_ranks_on_uncaught_exception\n"
+        "abort_all_ranks_on_uncaught_exception()\n"
+        "from mpi4py import MPI\n"
+        "if MPI.COMM_WORLD.rank == 1:\n"
+        "    raise RuntimeError('only rank 1 fails')\n"
+        "MPI.COMM_WORLD.barrier()\n"
+    )
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    done = subprocess.run(
+        [str(mpirun), "-n", "2", sys.executable, str(script)], env=env, timeout=120, capture_output=True, text=True
+    )
+    assert done.returncode != 0
+    assert "only rank 1 fails" in done.stderr

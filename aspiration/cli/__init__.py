@@ -78,6 +78,30 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def entry() -> None:
+    """The console script (and `python -m aspiration`): main() with every rank stopped when one
+    raises, since under mpirun the others would wait in their next collective for ever."""
+    abort_all_ranks_on_uncaught_exception()
+    sys.exit(main())
+
+
+def abort_all_ranks_on_uncaught_exception() -> None:
+    """On more than one rank, an uncaught exception prints its traceback and aborts the job."""
+    import dolfinx_solver  # noqa: F401  (orders MPI ahead of the bindings)
+    from mpi4py import MPI
+
+    if MPI.COMM_WORLD.size == 1:
+        return
+    report = sys.excepthook
+
+    def abort(kind, value, traceback) -> None:
+        report(kind, value, traceback)
+        sys.stderr.flush()
+        MPI.COMM_WORLD.Abort(EXIT_FAILED)
+
+    sys.excepthook = abort
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     try:
