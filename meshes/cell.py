@@ -118,9 +118,13 @@ def _build_cell_geometry(model, place: CellPlacement, alpha_band: float, alpha_e
     top = geo.addPoint(0.0, zc + rc, 0.0)
     bottom = geo.addPoint(0.0, zc - rc, 0.0)
     touch = geo.addPoint(*place.touch_point, 0.0)
-    band_end, split = on_sphere(alpha_band), on_sphere(alpha_end)
+    beyond_band = alpha_end - alpha_band > 1e-9  # else the band ends where the contact surface does
+    band_end = on_sphere(alpha_band)
+    split = on_sphere(alpha_end) if beyond_band else band_end
     band = geo.addCircleArc(touch, centre, band_end)
-    contact_arcs = [geo.addCircleArc(top, centre, touch), band, geo.addCircleArc(band_end, centre, split)]
+    contact_arcs = [geo.addCircleArc(top, centre, touch), band]
+    if beyond_band:
+        contact_arcs.append(geo.addCircleArc(band_end, centre, split))
     free_arc = geo.addCircleArc(split, centre, bottom)
     axis = geo.addLine(bottom, top)
     surface = geo.addPlaneSurface([geo.addCurveLoop([*contact_arcs, free_arc, axis])])
