@@ -13,7 +13,7 @@ import pytest
 from aspiration.api import Simulation
 from aspiration.model.config import parse_scene
 from aspiration.solver import continuation, length_control
-from aspiration.solver.driver import AspirationRun
+from aspiration.solver.driver import AspirationRun, RunFailed
 from aspiration.solver.length_control import TipLength
 from aspiration.solver.newton import NewtonReport
 from tests.conftest import QUICK, scene_dict
@@ -104,3 +104,33 @@ def test_a_suction_that_peaks_and_falls_is_reported_as_a_limit_point(monkeypatch
     outcome = length_control.follow_length(run, run.scales.stress(500.0))
     assert not outcome.landed
     assert "a limit point of the model" in outcome.message and "peaks at dp = 100 Pa" in outcome.message
+
+
+def test_length_control_that_gives_up_is_not_handed_the_same_stop_again(monkeypatch):
+    """Length control that only steps back (it keeps one state just below) and gives up: pressure
+    control, refused above 100 Pa, must not hand over again from each such state for ever (seen
+    on quads as a trade of 0.2 Pa back and forth); it stops, with what length control found."""
+    run = _run()
+    continuation.continue_through(run, [100.0])
+    held, solve = run.scales.stress(100.0), run.eq.solve
+    knobs, calls = run.problem.knobs, []
+
+    def refuse_above_100_Pa(solver=None, *, seating=False, border=None):
+        if border is None and not seating and float(knobs.suction.value) > held * (1 + 1e-12):
+            return False, [NewtonReport(False, 0, "refused by the test", (1.0,), 0.0)]
+        return solve(solver, seating=seating, border=border)
+
+    def steps_back_and_gives_up(run, target):
+        calls.append(target)
+        assert len(calls) <= 3, "handed over again and again"
+        below = float(knobs.suction.value) * 0.99  # pressure control can come back up from there
+        ok, reports = run.advance(lambda: setattr(knobs.suction, "value", below))
+        assert ok
+        run.record(reports, requested=False)
+        return length_control.LengthOutcome(False, "; length control gave up (the test)")
+
+    monkeypatch.setattr(run.eq, "solve", refuse_above_100_Pa)
+    monkeypatch.setattr(continuation, "follow_length", steps_back_and_gives_up)
+    with pytest.raises(RunFailed, match=r"below the minimum .*length control gave up \(the test\)"):
+        continuation.continue_through(run, [150.0])
+    assert len(calls) == 1

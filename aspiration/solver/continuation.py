@@ -6,7 +6,9 @@ may come in any order: a decreasing target is continued downward (unloading). Wh
 would cut the increment toward a larger pressure below LENGTH_CONTROL_BELOW, L is prescribed
 instead and the suction solved for (aspiration.solver.length_control), until the target is
 reached or the suction is shown to peak. Where length control gives up, pressure control goes
-on from the state it reached, and is not handed over again from that same state.
+on from the state it reached, and hands over again only from a suction at least
+LENGTH_CONTROL_BELOW above the highest either control has reached: without that the two can
+trade a few hundredths of a pascal back and forth for ever (measured on quads, E 260 Pa, Dc/Dp 2).
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ def continue_through(run: AspirationRun, pressures_Pa: list[float]) -> None:
 def continue_to(run: AspirationRun, target: float, controller: StepController) -> None:
     """Continue the suction to target (nondimensional) at frozen time."""
     knobs, sc, stepping = run.problem.knobs, run.scales, run.scene.solver.stepping
-    handed_over_at = None  # the state from which length control last gave up
-    note = ""  # what it found, for the stop's message
+    retry_above = -math.inf  # the suction pressure control must pass to hand over again
+    note = ""  # what length control found, for the stop's message
     while True:
         current = float(knobs.suction.value)
         remaining = sc.to_over_E(target - current)
@@ -51,8 +53,8 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
             continue
         where, goal = f"dp = {sc.to_Pa(current):.4g} Pa", f"{sc.to_Pa(target):.4g} Pa"
         small = abs(increment) * stepping.cutback < LENGTH_CONTROL_BELOW
-        if small and target > current and handed_over_at is not run.states[-1]:
-            handed_over_at = run.states[-1]
+        if small and target > current > retry_above:
+            handed_over_at = len(run.states) - 1
             outcome = follow_length(run, target)
             if outcome.landed:
                 controller.increment = stepping.initial_increment
@@ -60,10 +62,12 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
             note = outcome.message
             if outcome.limit:
                 raise RunFailed(
-                    f"continuation stopped at {where} (L/Rp = {handed_over_at.length:.4g}) on the way to {goal}{note}"
+                    f"continuation stopped at {where} (L/Rp = {run.states[handed_over_at].length:.4g}) on the way "
+                    f"to {goal}{note}"
                 )
-            if run.states[-1] is not handed_over_at:
-                handed_over_at = run.states[-1]
+            highest = max(state.suction for state in run.states[handed_over_at:])
+            retry_above = highest + sc.from_E(LENGTH_CONTROL_BELOW)
+            if len(run.states) - 1 > handed_over_at:
                 continue  # pressure control tries again from where length control got
         try:
             run.failed(controller, increment, where, goal, reports)
