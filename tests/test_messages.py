@@ -9,7 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, QUICK, write_scene
+from conftest import EXAMPLES, QUICK, scene_dict, write_scene
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from aspiration.model.config import load_scene
@@ -102,3 +102,18 @@ def test_warnings_are_counted_in_the_summary_and_repeated_at_the_end(tmp_path, t
     assert capfd.readouterr().err == ""
     quiet = json.loads((tmp_path / "quiet" / "summary.json").read_text())
     assert quiet["warnings"] == summary["warnings"]
+
+
+@pytest.mark.parametrize(
+    ("nu", "volumetric", "says_crushed"), [(0.3, "quadratic", True), (0.3, "log", False), (0.5, "quadratic", False)]
+)
+def test_a_stop_blames_the_volumetric_energy_only_where_there_is_one(nu, volumetric, says_crushed):
+    """J <= 0 at a node: under (S4) the lip can crush the cell; an incompressible cell (S5) has
+    no volumetric energy to blame, and there it is the mesh (docs/robustness.md)."""
+    from aspiration.model.config import parse_scene
+    from aspiration.solver.driver import AspirationRun
+
+    material = {"model": "elastic", "youngs_modulus_Pa": 260.0, "poissons_ratio": nu, "volumetric": volumetric}
+    scene = parse_scene(scene_dict(material=material))
+    run = SimpleNamespace(states=[SimpleNamespace(min_volume_ratio=-0.3)], scene=scene)
+    assert ("(S4)'s quadratic volumetric energy" in AspirationRun._crushed(run)) == says_crushed

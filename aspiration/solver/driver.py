@@ -146,9 +146,11 @@ class AspirationRun:
         log.debug("step from %s failed (%s): cut to %.3g", where, reports[-1].reason, controller.increment)
 
     def _crushed(self) -> str:
-        """What a stop means when the lip has squeezed material nearly flat under (S4)."""
-        last, volumetric = self.states[-1], self.scene.material.volumetric
-        if last.min_volume_ratio >= CRUSHED_J or volumetric != "quadratic":
+        """What a stop means when the lip has squeezed material nearly flat under (S4). An
+        incompressible cell has no volumetric energy: J <= 0 at a node there is the mesh's."""
+        last, material = self.states[-1], self.scene.material
+        incompressible = material.inverse_bulk_over_shear == 0.0
+        if last.min_volume_ratio >= CRUSHED_J or material.volumetric != "quadratic" or incompressible:
             return ""
         return (
             f"; the lip squeezes the cell to J = {last.min_volume_ratio:.2g} there: (S4)'s quadratic volumetric "
