@@ -36,9 +36,11 @@ test-serial: setup
 
 test-hard: setup
 	$(PY) -m pytest -q -s tests/hard
+	$(MPIRUN) -n 2 $(PY) -m pytest -q -s -m mpi -p no:cacheprovider tests/hard
 
 test-mpi: setup
 	$(MPIRUN) -n 2 $(PY) -m pytest -q -m mpi -p no:cacheprovider tests --ignore=tests/hard
+	$(MPIRUN) -n 2 $(PY) -m pytest -q -m "mpi and ci" -p no:cacheprovider tests/hard
 
 bench: setup
 	$(PY) benchmarks/bench.py

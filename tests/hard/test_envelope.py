@@ -4,7 +4,7 @@ Dc/Dp = 2, 3, 4 on the study's pipette; suction 140-700 Pa in five pressures, de
 A scene docs/robustness.md has reaching 700 Pa must still reach it, with L rising at every
 pressure and the penetration within tolerance. A scene it has stopping must stop with the clean
 one-line report (or reach 700 Pa, then with the same checks). `make test-hard` runs all 45; CI
-runs the five hardest of those that complete."""
+runs the five hardest of those that complete, and one soft scene on two ranks against one."""
 
 from __future__ import annotations
 
@@ -13,8 +13,10 @@ import itertools
 import numpy as np
 import pytest
 from conftest import scene_dict
+from mpi4py import MPI
 from test_hard_cases import MAX_PENETRATION, check_clean_stop
 
+from aspiration.api import solve
 from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
 
@@ -39,17 +41,19 @@ def _param(scene):
     return pytest.param(scene, marks=marks, id=f"E{E:.0f}-nu{nu:g}-Dc{Dc:.0f}")
 
 
-@pytest.mark.hard
-@pytest.mark.parametrize("scene", [_param(s) for s in SCENES])
-def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
-    E, nu, Dc = scene
-    data = scene_dict(
+def _scene(E: float, nu: float, Dc: float) -> dict:
+    return scene_dict(
         cell__diameter_um=Dc,
         material={"model": "elastic", "youngs_modulus_Pa": E, "poissons_ratio": nu},
         loading__pressures_Pa=PRESSURES_PA,
         output__fields=False,
     )
-    result = run_scene(parse_scene(data), tmp_path)
+
+
+@pytest.mark.hard
+@pytest.mark.parametrize("scene", [_param(s) for s in SCENES])
+def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
+    result = run_scene(parse_scene(_scene(*scene)), tmp_path)
     print(f"\nENVELOPE {scene}: {result.status}, {len(result.states)} states; {result.message}")
     if result.status != "completed":
         assert scene not in REACHES_700, result.message
@@ -59,3 +63,18 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
     assert len(requested) == 1 + len(PRESSURES_PA)
     assert np.all(np.diff(requested) > 0), requested
     assert max(s.penetration for s in result.states) <= MAX_PENETRATION
+
+
+@pytest.mark.hard
+@pytest.mark.ci
+@pytest.mark.mpi
+def test_a_soft_envelope_scene_on_two_ranks_matches_one():
+    """E 260 Pa, nu 0.45, Dc/Dp 3 takes length control to 700 Pa: distributed, every requested L
+    is the one a single rank gets (`make test` runs it under mpirun -n 2)."""
+    if MPI.COMM_WORLD.size == 1:
+        pytest.skip("compares a distributed run with a serial one: run under mpirun")
+    data = _scene(260.0, 0.45, 15.0)
+    parallel, serial = (solve(parse_scene(data), comm) for comm in (MPI.COMM_WORLD, MPI.COMM_SELF))
+    assert parallel.completed and serial.completed, (parallel.message, serial.message)
+    lengths = [[s.length for s in run.requested] for run in (parallel, serial)]
+    assert lengths[0] == pytest.approx(lengths[1], rel=1e-7)
