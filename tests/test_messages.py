@@ -105,11 +105,19 @@ def test_warnings_are_counted_in_the_summary_and_repeated_at_the_end(tmp_path, t
 
 
 @pytest.mark.parametrize(
-    ("nu", "volumetric", "says_crushed"), [(0.3, "quadratic", True), (0.3, "log", False), (0.5, "quadratic", False)]
+    ("nu", "volumetric", "says_crushed"),
+    [
+        (0.3, "quadratic", True),
+        (0.45, "quadratic", True),
+        (0.3, "log", False),
+        (0.49, "quadratic", False),
+        (0.5, "quadratic", False),
+    ],
 )
-def test_a_stop_blames_the_volumetric_energy_only_where_there_is_one(nu, volumetric, says_crushed):
-    """J <= 0 at a node: under (S4) the lip can crush the cell; an incompressible cell (S5) has
-    no volumetric energy to blame, and there it is the mesh (docs/robustness.md)."""
+def test_a_stop_blames_the_volumetric_energy_only_where_it_is_soft(nu, volumetric, says_crushed):
+    """J <= 0 at a node: under (S4) with kappa of a few E the lip can crush the cell; a nearly
+    incompressible cell (nu > 0.45) keeps J near 1 at the Gauss points, and there it is the mesh
+    (docs/robustness.md)."""
     from aspiration.model.config import parse_scene
     from aspiration.solver.driver import AspirationRun
 

@@ -2,7 +2,7 @@
 
 Exit codes: 0 success, 1 the run failed (the message names the state reached; results so far
 are on disk), 2 bad input (one line per problem), 130 interrupted (Ctrl-C or SIGTERM; results
-so far are on disk).
+so far are on disk). Under mpirun, an uncaught error on one rank aborts every rank (exit 1).
 """
 
 from __future__ import annotations

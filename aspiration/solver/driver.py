@@ -16,6 +16,7 @@ import numpy as np
 from mpi4py import MPI
 
 from aspiration.model.config import Scene
+from aspiration.model.presets import NEARLY_INCOMPRESSIBLE_NU
 from aspiration.model.problem import AspirationProblem
 from aspiration.model.scales import Scales
 from aspiration.solver.equilibrium import Equilibrium
@@ -146,11 +147,12 @@ class AspirationRun:
         log.debug("step from %s failed (%s): cut to %.3g", where, reports[-1].reason, controller.increment)
 
     def _crushed(self) -> str:
-        """What a stop means when the lip has squeezed material nearly flat under (S4). An
-        incompressible cell has no volumetric energy: J <= 0 at a node there is the mesh's."""
+        """What a stop means when the lip has squeezed material nearly flat under (S4). Above
+        NEARLY_INCOMPRESSIBLE_NU kappa is over 3 E, far above the contact pressure, and the mixed
+        pressure holds J near 1 at the Gauss points: J <= 0 at a node there is the mesh's."""
         last, material = self.states[-1], self.scene.material
-        incompressible = material.inverse_bulk_over_shear == 0.0
-        if last.min_volume_ratio >= CRUSHED_J or material.volumetric != "quadratic" or incompressible:
+        stiff_in_volume = material.poissons_ratio > NEARLY_INCOMPRESSIBLE_NU
+        if last.min_volume_ratio >= CRUSHED_J or material.volumetric != "quadratic" or stiff_in_volume:
             return ""
         return (
             f"; the lip squeezes the cell to J = {last.min_volume_ratio:.2g} there: (S4)'s quadratic volumetric "
