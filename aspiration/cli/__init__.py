@@ -88,6 +88,7 @@ def entry() -> None:
 def abort_all_ranks_on_uncaught_exception() -> None:
     """On more than one rank, an uncaught exception prints its traceback and aborts the job."""
     import dolfinx_solver  # noqa: F401  (orders MPI ahead of the bindings)
+
     from mpi4py import MPI
 
     if MPI.COMM_WORLD.size == 1:

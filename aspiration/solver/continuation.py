@@ -6,9 +6,10 @@ may come in any order: a decreasing target is continued downward (unloading). Wh
 would cut the increment toward a larger pressure below LENGTH_CONTROL_BELOW, L is prescribed
 instead and the suction solved for (aspiration.solver.length_control), until the target is
 reached or the suction is shown to peak. Where length control gives up, pressure control goes
-on from the state it reached, and hands over again only from a suction at least
-LENGTH_CONTROL_BELOW above the highest either control has reached: without that the two can
-trade a few hundredths of a pascal back and forth for ever (measured on quads, E 260 Pa, Dc/Dp 2).
+on from the state it reached, and hands over again only from a suction RETRY_GAIN above the
+highest either control has reached: without that the two can trade a few hundredths of a pascal
+back and forth for ever (measured on quads, E 260 Pa, Dc/Dp 2), while the small cell comes back
+0.45% above its first hand-over's peak before the second finds its limit point.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from aspiration.solver.newton import newton_effort
 from aspiration.solver.stepping import StepController
 
 LENGTH_CONTROL_BELOW = 1e-2  # dp/E: a failure that would cut the increment below this hands over to L
+RETRY_GAIN = 1e-3  # relative: how far pressure control must pass the suction reached to hand over again
 
 if TYPE_CHECKING:
     from aspiration.solver.driver import AspirationRun
@@ -66,7 +68,7 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
                     f"to {goal}{note}"
                 )
             highest = max(state.suction for state in run.states[handed_over_at:])
-            retry_above = highest + sc.from_E(LENGTH_CONTROL_BELOW)
+            retry_above = highest * (1 + RETRY_GAIN)
             if len(run.states) - 1 > handed_over_at:
                 continue  # pressure control tries again from where length control got
         try:
