@@ -9,6 +9,7 @@ from dataclasses import replace
 import dolfinx_solver  # noqa: F401
 
 import pytest
+from conftest import QUICK, scene_dict
 
 from aspiration.api import Simulation
 from aspiration.model.config import parse_scene
@@ -16,7 +17,6 @@ from aspiration.solver import continuation, length_control
 from aspiration.solver.driver import AspirationRun, RunFailed
 from aspiration.solver.length_control import TipLength
 from aspiration.solver.newton import NewtonReport
-from tests.conftest import QUICK, scene_dict
 
 
 def _run(**sections) -> AspirationRun:

@@ -12,7 +12,8 @@ import pytest
 from conftest import EXAMPLES, QUICK, scene_dict, write_scene
 
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from aspiration.model.config import load_scene
+from aspiration.model.config import load_scene, parse_scene
+from aspiration.solver.driver import AspirationRun
 from aspiration.studies import fit
 
 
@@ -118,9 +119,6 @@ def test_a_stop_blames_the_volumetric_energy_only_where_it_is_soft(nu, volumetri
     """J <= 0 at a node: under (S4) with kappa of a few E the lip can crush the cell; a nearly
     incompressible cell (nu > 0.45) keeps J near 1 at the Gauss points, and there it is the mesh
     (docs/robustness.md)."""
-    from aspiration.model.config import parse_scene
-    from aspiration.solver.driver import AspirationRun
-
     material = {"model": "elastic", "youngs_modulus_Pa": 260.0, "poissons_ratio": nu, "volumetric": volumetric}
     scene = parse_scene(scene_dict(material=material))
     run = SimpleNamespace(states=[SimpleNamespace(min_volume_ratio=-0.3)], scene=scene)

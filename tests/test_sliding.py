@@ -7,11 +7,11 @@ import dolfinx_solver  # noqa: F401
 
 import numpy as np
 import pytest
+from conftest import QUICK, scene_dict
 
 from aspiration.api import Simulation
 from aspiration.model.config import parse_scene
 from aspiration.solver.sliding import SlidingCorrection
-from tests.conftest import QUICK, scene_dict
 
 
 def _pressed_on_the_lip(**sections):
