@@ -28,7 +28,7 @@ from aspiration.model.config import Scene, load_scene, parse_scene
 from aspiration.model.geometry import Geometry, build_geometry
 from aspiration.model.problem import AspirationProblem, build_problem
 from aspiration.model.scales import Scales
-from aspiration.solver.driver import AspirationRun, RunFailed, State, StopRequested
+from aspiration.solver.driver import AspirationRun, RunFailed, State, StateLimitReached, StopRequested
 from aspiration.solver.equilibrium import Equilibrium
 from aspiration.solver.protocol import follow_loading
 
@@ -56,6 +56,7 @@ class Solution:
     markers: list[tuple[str, State]] = field(default_factory=list)  # (segment end label, state), protocols
     timings: dict[str, float] = field(default_factory=dict)
     fields_are_last_state: bool = True
+    capped: bool = False  # failed at solver.stepping.max_states, the user's cap, not a stop of the solver
 
     @property
     def completed(self) -> bool:
@@ -124,6 +125,7 @@ class Simulation:
             follow_loading(run)
         except RunFailed as exc:
             solution.status, solution.message = "failed", str(exc)
+            solution.capped = isinstance(exc, StateLimitReached)
         except StopSolve as exc:
             solution.status, solution.message = "stopped", str(exc) or "stopped by the observer"
         except KeyboardInterrupt as exc:

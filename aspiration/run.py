@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,6 +15,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
+from aspiration import mesh_check
 from aspiration.api import Simulation
 from aspiration.io.logs import WarningTally
 from aspiration.io.outline import write_pipette_outline
@@ -37,6 +39,8 @@ class RunResult:
     markers: list = field(default_factory=list)  # (label, State) at protocol segment ends
     warnings: list[dict] = field(default_factory=list)  # {message, count}: what the run warned about
     field_times: list[float] = field(default_factory=list)  # the times of fields.xdmf and fields.pvd, in order
+    mesh_check: list = field(default_factory=list)  # mesh_check.Attempt per mesh level, where the run stopped
+    capped: bool = False  # failed at solver.stepping.max_states (not repeated on a finer mesh)
 
     @property
     def requested(self) -> list[State]:
@@ -117,6 +121,7 @@ class OutputExists(FileExistsError):
 
 
 RESULT_FILES = ("aspiration.csv", "summary.json", "fields.xdmf", "fields.pvd")
+ATTEMPTS = "attempts"  # the stopped attempts of the mesh check, one directory each
 
 
 def run_scene(
@@ -137,16 +142,56 @@ def run_scene(
             "or pass --force to overwrite them"
         )
     make_directory(out, comm)
+    if comm.rank == 0 and (out / ATTEMPTS).exists():  # an earlier run's, overwritten with it
+        shutil.rmtree(out / ATTEMPTS)
     tally = WarningTally()
     try:
         with tally:
-            return _solve_and_write(scene, out, comm, jit_options, tally)
+            return _check_stops(scene, out, comm, jit_options, tally)
     finally:
         tally.repeat("the run")
 
 
+def _check_stops(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | None, tally: WarningTally) -> RunResult:
+    """The run, and where it stops, the same run on finer meshes (aspiration.mesh_check) until one
+    completes or the levels run out; the last attempt's files are the run's."""
+    levels = scene.solver.refine_on_stop if mesh_check.checks_stops(scene) else 0
+    attempts: list[mesh_check.Attempt] = []
+    level = 0
+    while True:
+        result = _solve_and_write(mesh_check.refined(scene, level), out, comm, jit_options, tally, attempts)
+        if result.status != "failed" or result.capped or level == levels:
+            return result
+        level += 1
+        log.info(
+            "%s; repeating the run with every element size divided by sqrt 2 (mouth %.3g Rp) to tell the "
+            "mesh's stop from the model's",
+            result.message.split(";")[0],
+            mesh_check.refined(scene, level).mesh.mouth_size_over_Rp,
+        )
+        _keep_attempt(out, attempts[-1], comm)
+        tally.counts.clear()  # each attempt's summary counts its own warnings
+
+
+def _keep_attempt(out: Path, attempt: mesh_check.Attempt, comm: MPI.Comm) -> None:
+    """Move a stopped attempt's results into attempts/mouth-<size>Rp/ (the outline stays)."""
+    comm.barrier()
+    if comm.rank == 0:
+        kept = out / ATTEMPTS / f"mouth-{attempt.mouth_size_over_Rp:.3g}Rp"
+        kept.mkdir(parents=True, exist_ok=True)
+        for path in out.iterdir():
+            if path.is_file() and (path.name in RESULT_FILES or path.name.startswith("fields")):
+                path.replace(kept / path.name)
+    comm.barrier()
+
+
 def _solve_and_write(
-    scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | None, tally: WarningTally
+    scene: Scene,
+    out: Path,
+    comm: MPI.Comm,
+    jit_options: dict | None,
+    tally: WarningTally,
+    attempts: list[mesh_check.Attempt],
 ) -> RunResult:
     write_pipette_outline(out, scene, comm)
     scales = Scales.of(scene)
@@ -209,6 +254,8 @@ def _solve_and_write(
         raise
     else:
         result.status, result.message, result.markers = solution.status, solution.message, solution.markers
+        result.capped = solution.capped
+        _record_attempt(result, scales, attempts)
         # failed or stopped between states: the fields are those of the last state
         if field_log is not None and solution.fields_are_last_state and states and states[-1].step not in written_steps:
             write_fields(states[-1])  # what the run reached, for ParaView and the plots
@@ -250,6 +297,29 @@ class Progress:
         elapsed = time.perf_counter() - self.start
         eta = f"ETA {elapsed * (1 - done) / done:5.1f} s" if done > 0.01 else "ETA   ..."
         return f"[{100 * done:5.1f}%  step {state.step:4d}  {eta}]"
+
+
+def _record_attempt(result: RunResult, scales: Scales, attempts: list[mesh_check.Attempt]) -> None:
+    """Add this run to the mesh check's attempts; after a stop, the check's verdict joins the message."""
+    if not mesh_check.checks_stops(result.scene) or (result.status == "completed" and not attempts):
+        return
+    if result.status not in ("completed", "failed") or result.capped:
+        return
+    attempts.append(
+        mesh_check.Attempt(
+            len(attempts),
+            result.scene.mesh.mouth_size_over_Rp,
+            result.status,
+            scales.to_Pa(max(s.suction for s in result.states)) if result.states else 0.0,
+            result.states[-1].length if result.states else 0.0,
+        )
+    )
+    result.mesh_check = list(attempts)
+    last_level = len(attempts) > result.scene.solver.refine_on_stop
+    if len(attempts) > 1 and (result.status == "completed" or last_level):
+        result.message = (
+            f"{result.message}; {mesh_check.verdict(attempts)}" if result.message else mesh_check.verdict(attempts)
+        )
 
 
 def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
@@ -294,6 +364,7 @@ def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
         "wall_time_s": result.timings,
         "newton": solvers,
         "mesh": result.counts,
+        **({"mesh_check": [a.as_dict() for a in result.mesh_check]} if result.mesh_check else {}),
         "versions": versions(),
     }
 

@@ -176,6 +176,8 @@ def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
     final = result.states[-1]
     when = f"t = {final.time:g} s" if final.time is not None else f"{scene.loading.pressures_Pa[-1]:g} Pa"
     say(f"done: L/Rp = {final.length:.5f} at {when}; results in {out}")
+    if result.mesh_check:  # completed on a refined mesh: say so, and where the stopped attempts are
+        say(f"{result.message} (the stopped attempts are in {out / 'attempts'})")
     return EXIT_OK
 
 

@@ -431,6 +431,12 @@ class SolverSettings(Strict):
     darcy: DarcySettings = DarcySettings()
     seal: SealSettings = SealSettings()
     seating: SeatingSettings = SeatingSettings()
+    refine_on_stop: Annotated[int, Field(ge=0, le=4)] = Field(
+        2,
+        description="how many times `aspirate run` repeats a stopped equilibrium run with every element "
+        "size divided by sqrt 2 (aspiration.mesh_check): a finer mesh that completes is the result, and "
+        "stops that agree on every level are reported as the model's; 0: off",
+    )
 
 
 class OutputSettings(Strict):

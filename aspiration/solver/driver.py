@@ -38,6 +38,10 @@ class RunFailed(RuntimeError):
     """The continuation stopped; str() names the state reached."""
 
 
+class StateLimitReached(RunFailed):
+    """The run used up solver.stepping.max_states: the user's cap, not a stop of the solver."""
+
+
 class StopRequested(KeyboardInterrupt):
     """Raised between steps after `request_stop` (from a signal handler)."""
 
@@ -156,7 +160,7 @@ class AspirationRun:
             return ""
         return (
             f"; the lip squeezes the cell to J = {last.min_volume_ratio:.2g} there: (S4)'s quadratic volumetric "
-            "energy lets it crush material (its pressure stays below kappa as J -> 0), a limit of the model; "
+            "energy lets it crush material (its pressure stays below kappa as J -> 0); "
             "material.volumetric: log resists it (docs/robustness.md)"
         )
 
@@ -205,7 +209,7 @@ class AspirationRun:
             self.step_factors = self.problem.history.commit(self.problem.w)
         self.step += 1
         if self.step > self.scene.solver.stepping.max_states:
-            raise RunFailed(
+            raise StateLimitReached(
                 f"stalled: {self.step} converged states without finishing the loading (last: L/Rp = "
                 f"{state.length:.4g}); raise solver.stepping.max_states if that is expected"
             )

@@ -23,13 +23,14 @@ from aspiration.run import run_scene
 PRESSURES_PA = [140.0, 280.0, 420.0, 560.0, 700.0]
 SCENES = list(itertools.product((260.0, 480.0, 700.0), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)))
 REACHES_700 = {
-    (260.0, 0.3, 20.0),
-    (260.0, 0.4, 20.0),
+    *itertools.product((260.0,), (0.3, 0.4), (15.0, 20.0)),  # Dc/Dp 3 on a mesh the check refines
     *itertools.product((260.0,), (0.45, 0.49, 0.5), (15.0, 20.0)),
     *itertools.product((480.0,), (0.3, 0.4), (15.0, 20.0)),
     *itertools.product((480.0,), (0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
     *itertools.product((700.0,), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
 }
+# stops that stay put when the run repeats itself on finer meshes: the lip crushing the cell, (S4)
+MODEL_LIMITS = {(260.0, 0.3, 10.0), (260.0, 0.4, 10.0), (480.0, 0.3, 10.0)}
 # the softest incompressible cell (the surface layer), one that needs length control, and the
 # smallest cells at the largest L
 CI = {(260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
@@ -58,6 +59,7 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
     if result.status != "completed":
         assert scene not in REACHES_700, result.message
         check_clean_stop(result, tmp_path)
+        assert ("so it is the model's" in result.message) == (scene in MODEL_LIMITS), result.message
         return
     requested = [s.length for s in result.states if s.requested]
     assert len(requested) == 1 + len(PRESSURES_PA)

@@ -147,6 +147,7 @@ def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
         check_physics(result.states[: first + 1], None, max_penetration)
     if name == "Dc/Dp = 1.3":  # drawn in: docs/robustness.md shows the peak converge with the mesh
         assert result.status == "failed" and "a limit point of the model" in result.message
+        assert "the stop converges with the mesh" in result.message, result.mesh_check
         peak_Pa = Scales.of(scene).to_Pa(max(s.suction for s in result.states))
         assert 69.0 < peak_Pa < 72.0
     if name == "release after a long hold" and result.status == "completed":
@@ -166,12 +167,16 @@ CRUSHED = dict(
 @pytest.mark.ci
 def test_a_stop_where_the_lip_crushes_the_cell_says_it_is_the_models_limit(tmp_path):
     """(S4)'s volumetric pressure is bounded by kappa, so the lip can squeeze material flat: this
-    scene stops at 273.5 Pa on every mesh tried (docs/robustness.md) with J = 0.02 under the lip.
-    The run says so; the log volumetric energy, whose pressure grows without bound, completes."""
+    scene stops near 275 Pa on every mesh tried (docs/robustness.md) with J near 0 under the lip.
+    The run repeats itself on two finer meshes, finds the stop where it was, and says it is the
+    model's; the log volumetric energy, whose pressure grows without bound, completes."""
     quadratic = run_scene(parse_scene(scene_dict(**CRUSHED)), tmp_path / "quadratic")
     check_clean_stop(quadratic, tmp_path / "quadratic")
     assert quadratic.states[-1].min_volume_ratio < 0.05
-    assert "a limit of the model" in quadratic.message and "material.volumetric: log" in quadratic.message
+    assert "material.volumetric: log" in quadratic.message
+    assert "the stop converges with the mesh" in quadratic.message and "so it is the model's" in quadratic.message
+    assert [a.status for a in quadratic.mesh_check] == ["failed"] * 3
+    assert all(265.0 < a.reached_Pa < 280.0 for a in quadratic.mesh_check), quadratic.mesh_check
     crushed = dict(CRUSHED, material={**CRUSHED["material"], "volumetric": "log"})
     log = run_scene(parse_scene(scene_dict(**crushed)), tmp_path / "log")
     assert log.status == "completed", log.message

@@ -1,0 +1,106 @@
+"""A stopped run is repeated on finer meshes (aspiration.mesh_check): the stop is the mesh's if a
+finer mesh completes or moves it, the model's if it stays put under two refinements."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import QUICK, scene_dict
+
+import aspiration.run
+from aspiration.api import Simulation, Solution
+from aspiration.mesh_check import Attempt, converges, refined, verdict
+from aspiration.model.config import parse_scene
+from aspiration.run import run_scene
+
+
+def test_each_level_divides_every_size_by_sqrt_2_and_two_levels_halve_them():
+    scene = parse_scene(scene_dict(mesh={"mouth_size_over_Rp": 0.07, "surface_size_over_Rp": 0.035}))
+    assert refined(scene, 0) is scene
+    once, twice = refined(scene, 1).mesh, refined(scene, 2).mesh
+    assert once.mouth_size_over_Rp == pytest.approx(0.07 / 2**0.5, rel=1e-12)
+    assert (twice.mouth_size_over_Rp, twice.surface_size_over_Rp) == (0.035, 0.0175)
+    assert twice.bulk_size_over_Rp == scene.mesh.bulk_size_over_Rp / 2
+    assert twice.tongue_size_over_Rp is None  # twice the mouth size, as on the coarse mesh
+    assert (twice.mouth_band_over_Rp, twice.element) == (scene.mesh.mouth_band_over_Rp, scene.mesh.element)
+
+
+@pytest.mark.parametrize(
+    "reached, model_s",
+    [
+        ((278.2, 276.7, 274.7), True),  # E 260 Pa, nu 0.3, Dc/Dp 2: the lip crushes the cell, (S4)
+        ((70.95, 70.58, 70.32), True),  # Dc/Dp 1.3: the limit point, differences shrinking
+        ((642.7, 647.8, 655.8), False),  # E 260 Pa, nu 0.3, Dc/Dp 3: the stop climbs with the mesh
+        ((481.9, 545.1, 540.8), False),  # E 260 Pa, nu 0.5, Dc/Dp 2: 13% and then 1% (the band, not the sizes)
+        ((513.6, 511.0, 509.5), True),  # E 480 Pa, nu 0.3, Dc/Dp 2: (S4) again
+        ((685.6, 685.3, 677.1), False),  # E 480 Pa, nu 0.4, Dc/Dp 2: 0.04% and then 1.2%
+        ((300.0, 290.0, 299.0), False),  # 3% apart and not shrinking
+        ((278.2, 276.7), False),  # one refinement cannot tell
+        ((0.0, 0.0, 0.0), False),  # the seating failed on every level: no state to compare
+    ],
+)
+def test_a_stop_is_the_models_only_if_it_stays_put_under_two_refinements(reached, model_s):
+    assert converges(list(reached)) is model_s
+
+
+def _attempts(*reached, last="failed"):
+    return [
+        Attempt(k, 0.07 * 0.5 ** (k / 2), last if k == len(reached) - 1 else "failed", p, 1.0)
+        for k, p in enumerate(reached)
+    ]
+
+
+def test_the_verdict_names_every_level_and_whose_stop_it_is():
+    assert "so it is the model's" in verdict(_attempts(278.2, 276.7, 274.7))
+    moved = verdict(_attempts(642.7, 647.8, 655.8))
+    assert (
+        "moves with the mesh" in moved
+        and "642.7 Pa at mouth 0.07 Rp" in moved
+        and "655.8 Pa at mouth 0.035 Rp" in moved
+    )
+    assert "the mesh's stop" in verdict(_attempts(642.7, 700.0, last="completed"))
+    assert "two refinements are needed" in verdict(_attempts(278.2, 276.7))
+    assert "the same on every mesh tried (no state at mouth 0.07 Rp" in verdict(_attempts(0.0, 0.0, 0.0))
+
+
+def test_a_stop_on_the_coarse_mesh_that_a_finer_one_completes_gives_the_finer_run(tmp_path, monkeypatch):
+    """The coarse run is made to stop after its first state; the refined one is a real run."""
+    solve = Simulation.solve
+
+    def coarse_stops(self, observer=None):
+        if self.scene.mesh.mouth_size_over_Rp < 0.09:
+            return solve(self, observer)
+        return Solution(self.scene, self.problem, [], status="failed", message="continuation stopped at dp = 40 Pa")
+
+    monkeypatch.setattr(aspiration.run.Simulation, "solve", coarse_stops)
+    scene = parse_scene(scene_dict(**QUICK, solver__refine_on_stop=2))
+    result = run_scene(scene, tmp_path)
+    assert result.status == "completed", result.message
+    assert result.scene.mesh.mouth_size_over_Rp == pytest.approx(0.1 / 2**0.5)
+    assert "the mesh's stop" in result.message
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert [a["status"] for a in summary["mesh_check"]] == ["failed", "completed"]
+    assert summary["status"] == "completed" and summary["inputs"]["mesh"]["mouth_size_over_Rp"] < 0.09
+    kept = tmp_path / "attempts" / "mouth-0.1Rp"
+    assert json.loads((kept / "summary.json").read_text())["status"] == "failed"
+    assert (tmp_path / "pipette.csv").exists()
+
+
+def test_a_run_that_stops_on_every_level_keeps_each_attempt_and_says_what_refining_showed(tmp_path):
+    scene = parse_scene(scene_dict(**QUICK, solver={"refine_on_stop": 1, "newton": {"max_iterations": 1}}))
+    result = run_scene(scene, tmp_path)
+    assert result.status == "failed" and "seating" in result.message
+    assert "the same on every mesh tried" in result.message and "\n" not in result.message
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert [a["mouth_size_over_Rp"] for a in summary["mesh_check"]] == pytest.approx([0.1, 0.1 / 2**0.5])
+    assert (tmp_path / "attempts" / "mouth-0.1Rp" / "summary.json").exists()
+
+
+def test_a_run_capped_by_max_states_is_not_repeated(tmp_path):
+    scene = parse_scene(
+        scene_dict(**{**QUICK, "loading__pressures_Pa": [60.0, 1440.0]}, solver__stepping__max_states=10)
+    )
+    result = run_scene(scene, tmp_path)
+    assert result.status == "failed" and "max_states" in result.message
+    assert not result.mesh_check and not (tmp_path / "attempts").exists()
