@@ -13,7 +13,7 @@ the mesh's. Each stopped attempt's files are kept under attempts/ in the output.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from aspiration.model.config import Scene
 
@@ -39,11 +39,6 @@ def refined(scene: Scene, level: int) -> Scene:
     return scene.model_copy(update={"mesh": mesh.model_copy(update=sizes)})
 
 
-def checks_stops(scene: Scene) -> bool:
-    """Equilibrium runs only: a time protocol's stop has no single suction to compare."""
-    return scene.solver.refine_on_stop > 0 and scene.loading.protocol is None
-
-
 @dataclass(frozen=True)
 class Attempt:
     """One run of the check: its mesh level, mouth size, outcome and the highest suction reached
@@ -55,14 +50,29 @@ class Attempt:
     reached_Pa: float
     length_over_Rp: float
 
-    def as_dict(self) -> dict:
-        return {
-            "level": self.level,
-            "mouth_size_over_Rp": self.mouth_size_over_Rp,
-            "status": self.status,
-            "reached_Pa": self.reached_Pa,
-            "length_over_Rp": self.length_over_Rp,
-        }
+
+@dataclass
+class MeshCheck:
+    """The attempts of one run, up to `levels` refinements after the first."""
+
+    levels: int
+    attempts: list[Attempt] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, scene: Scene) -> MeshCheck | None:
+        """Equilibrium runs only: a time protocol's stop has no single suction to compare."""
+        if scene.solver.refine_on_stop == 0 or scene.loading.protocol is not None:
+            return None
+        return cls(scene.solver.refine_on_stop)
+
+    def record(self, attempt: Attempt) -> str:
+        """Keep an attempt that stopped, or that completed after a stop. Once the check is over (a
+        level completed, or the last one stopped) returns the verdict, else ""."""
+        if attempt.status == "completed" and not self.attempts:
+            return ""  # nothing stopped: nothing to check
+        self.attempts.append(attempt)
+        over = attempt.status == "completed" or len(self.attempts) > self.levels
+        return verdict(self.attempts) if over and len(self.attempts) > 1 else ""
 
 
 def verdict(attempts: list[Attempt]) -> str:

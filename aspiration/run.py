@@ -6,7 +6,7 @@ import logging
 import math
 import shutil
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import dolfinx_solver  # noqa: F401
@@ -155,21 +155,20 @@ def run_scene(
 def _check_stops(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | None, tally: WarningTally) -> RunResult:
     """The run, and where it stops, the same run on finer meshes (aspiration.mesh_check) until one
     completes or the levels run out; the last attempt's files are the run's."""
-    levels = scene.solver.refine_on_stop if mesh_check.checks_stops(scene) else 0
-    attempts: list[mesh_check.Attempt] = []
-    level = 0
+    check = mesh_check.MeshCheck.of(scene)
+    attempt_scene = scene
     while True:
-        result = _solve_and_write(mesh_check.refined(scene, level), out, comm, jit_options, tally, attempts)
-        if result.status != "failed" or result.capped or level == levels:
+        result = _solve_and_write(attempt_scene, out, comm, jit_options, tally, check)
+        if check is None or result.status != "failed" or result.capped or len(check.attempts) > check.levels:
             return result
-        level += 1
+        attempt_scene = mesh_check.refined(scene, len(check.attempts))
         log.info(
             "%s; repeating the run with every element size divided by sqrt 2 (mouth %.3g Rp) to tell the "
             "mesh's stop from the model's",
             result.message.split(";")[0],
-            mesh_check.refined(scene, level).mesh.mouth_size_over_Rp,
+            attempt_scene.mesh.mouth_size_over_Rp,
         )
-        _keep_attempt(out, attempts[-1], comm)
+        _keep_attempt(out, check.attempts[-1], comm)
         tally.counts.clear()  # each attempt's summary counts its own warnings
 
 
@@ -191,7 +190,7 @@ def _solve_and_write(
     comm: MPI.Comm,
     jit_options: dict | None,
     tally: WarningTally,
-    attempts: list[mesh_check.Attempt],
+    check: mesh_check.MeshCheck | None,
 ) -> RunResult:
     write_pipette_outline(out, scene, comm)
     scales = Scales.of(scene)
@@ -255,7 +254,7 @@ def _solve_and_write(
     else:
         result.status, result.message, result.markers = solution.status, solution.message, solution.markers
         result.capped = solution.capped
-        _record_attempt(result, scales, attempts)
+        _record_attempt(result, scales, check)
         # failed or stopped between states: the fields are those of the last state
         if field_log is not None and solution.fields_are_last_state and states and states[-1].step not in written_steps:
             write_fields(states[-1])  # what the run reached, for ParaView and the plots
@@ -299,27 +298,23 @@ class Progress:
         return f"[{100 * done:5.1f}%  step {state.step:4d}  {eta}]"
 
 
-def _record_attempt(result: RunResult, scales: Scales, attempts: list[mesh_check.Attempt]) -> None:
-    """Add this run to the mesh check's attempts; after a stop, the check's verdict joins the message."""
-    if not mesh_check.checks_stops(result.scene) or (result.status == "completed" and not attempts):
+def _record_attempt(result: RunResult, scales: Scales, check: mesh_check.MeshCheck | None) -> None:
+    """Give this run to the mesh check; once the check is over, its verdict joins the message."""
+    if check is None or result.capped or result.status not in ("completed", "failed"):
         return
-    if result.status not in ("completed", "failed") or result.capped:
-        return
-    attempts.append(
+    states = result.states
+    verdict = check.record(
         mesh_check.Attempt(
-            len(attempts),
+            len(check.attempts),
             result.scene.mesh.mouth_size_over_Rp,
             result.status,
-            scales.to_Pa(max(s.suction for s in result.states)) if result.states else 0.0,
-            result.states[-1].length if result.states else 0.0,
+            scales.to_Pa(max(s.suction for s in states)) if states else 0.0,
+            states[-1].length if states else 0.0,
         )
     )
-    result.mesh_check = list(attempts)
-    last_level = len(attempts) > result.scene.solver.refine_on_stop
-    if len(attempts) > 1 and (result.status == "completed" or last_level):
-        result.message = (
-            f"{result.message}; {mesh_check.verdict(attempts)}" if result.message else mesh_check.verdict(attempts)
-        )
+    result.mesh_check = list(check.attempts)
+    if verdict:
+        result.message = f"{result.message}; {verdict}" if result.message else verdict
 
 
 def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
@@ -364,7 +359,7 @@ def summary(result: RunResult, scales: Scales, eq: Equilibrium) -> dict:
         "wall_time_s": result.timings,
         "newton": solvers,
         "mesh": result.counts,
-        **({"mesh_check": [a.as_dict() for a in result.mesh_check]} if result.mesh_check else {}),
+        **({"mesh_check": [asdict(a) for a in result.mesh_check]} if result.mesh_check else {}),
         "versions": versions(),
     }
 

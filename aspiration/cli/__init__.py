@@ -159,7 +159,7 @@ def _plot(results: Path, field: str | None = None, times: list[float] | None = N
 
 def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
     from aspiration.io.outputs import OutputError
-    from aspiration.run import OutputExists, run_scene
+    from aspiration.run import ATTEMPTS, OutputExists, run_scene
     from aspiration.solver.driver import StopOnSignals
 
     try:
@@ -177,7 +177,7 @@ def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
     when = f"t = {final.time:g} s" if final.time is not None else f"{scene.loading.pressures_Pa[-1]:g} Pa"
     say(f"done: L/Rp = {final.length:.5f} at {when}; results in {out}")
     if result.mesh_check:  # completed on a refined mesh: say so, and where the stopped attempts are
-        say(f"{result.message} (the stopped attempts are in {out / 'attempts'})")
+        say(f"{result.message} (the stopped attempts are in {out / ATTEMPTS})")
     return EXIT_OK
 
 
