@@ -5,14 +5,23 @@ volumetric energy letting the lip crush the surface) or a limit of its mesh (the
 the lip). Only refinement tells them apart (docs/robustness.md): a stop that moves with the mesh
 is numerical, one that stays put under two refinements is the model's. So `aspirate run` repeats
 a stopped run with every element size divided by sqrt 2, up to `solver.refine_on_stop`
-times, and keeps the first run that completes. Where every level stops, the highest suctions
-reached are compared (`converges`): if they agree, the stop is reported as the model's, else as
-the mesh's. Each stopped attempt's files are kept under attempts/ in the output. The API's
-`solve` does not repeat anything: it solves the scene on the mesh it describes.
+times, and keeps the first run that completes.
+
+The fine mesh covers the mouth band (`mesh.mouth_band_over_Rp` of the surface beyond the point
+that first touched the lip); beyond it the elements grow to the bulk's. A cell aspirated far
+enough brings material from beyond the band onto the lip, and a stop there is the coarse mesh's
+by construction. So where the material on the glass at the highest suction reached
+(`State.contact_reach`) came from within `BAND_EDGE_OVER_RP` of the band's end, the run is
+repeated first on the same sizes with the band widened past it, and only runs whose contact
+stayed inside their band are compared. Where every level stops, the highest suctions reached
+are compared (`converges`): if they agree, the stop is reported as the model's, else as the
+mesh's. Each stopped attempt's files are kept under attempts/ in the output. The API's `solve`
+does not repeat anything: it solves the scene on the mesh it describes.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from aspiration.model.config import Scene
@@ -20,43 +29,67 @@ from aspiration.model.config import Scene
 # Differences of the stop's suction between levels that are this small (relative) are within what
 # the load path alone moves a stop by on one mesh (E 260 Pa, nu 0.3, Dc/Dp 2: 273.5-278 Pa)
 PATH_NOISE = 0.01
-STOP_AGREEMENT = 0.02  # no difference above this; above PATH_NOISE they must shrink with the mesh
+# contact from this close to the band's end is on the graded mesh beyond it (2-3 mouth elements
+# grade it); E 260 Pa, nu 0.5, Dc/Dp 2 stopped with contact from 1.24 Rp of a 1 Rp band and from
+# 1.94 Rp of a 2 Rp one
+BAND_EDGE_OVER_RP = 0.25
+BAND_AHEAD_OVER_RP = 1.0  # a widened band reaches this far past that material, rounded up to 0.5 Rp
+MAX_WIDENINGS = 2
 
 
-def refined(scene: Scene, level: int) -> Scene:
+def refined(scene: Scene, level: int, band_over_Rp: float | None = None) -> Scene:
     """The scene with every element size (mouth, tongue, surface layer, bulk) divided by
-    sqrt(2)^level. The bulk too: at L/Rp > 3 the material under the lip comes from beyond the
-    mouth band, where the sizes grade to the bulk's (refining the band alone moved a stop of
-    E 260 Pa, nu 0.3, Dc/Dp 3 from 643 to 688 Pa; refining everything completed it)."""
-    if level == 0:
-        return scene
+    sqrt(2)^level, and its mouth band widened to band_over_Rp (the contact-candidate surface
+    then reaches BAND_AHEAD_OVER_RP beyond it). The bulk too: at L/Rp > 3 the material under the
+    lip comes from beyond the mouth band, where the sizes grade to the bulk's (refining the band
+    alone moved a stop of E 260 Pa, nu 0.3, Dc/Dp 3 from 643 to 688 Pa; refining everything
+    completed it)."""
     mesh, factor = scene.mesh, 0.5 ** (level / 2)  # level 2 halves every size exactly
-    sizes = {
+    update = {
         key: getattr(mesh, key) * factor
         for key in ("mouth_size_over_Rp", "tongue_size_over_Rp", "surface_size_over_Rp", "bulk_size_over_Rp")
-        if getattr(mesh, key) is not None
+        if getattr(mesh, key) is not None and level > 0
     }
-    return scene.model_copy(update={"mesh": mesh.model_copy(update=sizes)})
+    if band_over_Rp is not None and band_over_Rp > mesh.mouth_band_over_Rp:
+        update["mouth_band_over_Rp"] = band_over_Rp
+        update["contact_margin_over_Rp"] = max(mesh.contact_margin_over_Rp, band_over_Rp + BAND_AHEAD_OVER_RP)
+    return scene.model_copy(update={"mesh": mesh.model_copy(update=update)}) if update else scene
 
 
 @dataclass(frozen=True)
 class Attempt:
-    """One run of the check: its mesh level, mouth size, outcome and the highest suction reached
-    (0 if it reached no state: the seating failed)."""
+    """One run of the check: its mesh level and mouth band, outcome, the highest suction reached
+    (0 if it reached no state: the seating failed), and where the material on the glass at that
+    suction came from (State.contact_reach)."""
 
     level: int
     mouth_size_over_Rp: float
+    band_over_Rp: float
     status: str
     reached_Pa: float
     length_over_Rp: float
+    contact_reach_over_Rp: float
+
+    @property
+    def outgrew_band(self) -> bool:
+        """A stop with the coarse mesh beyond the band on the lip: nothing about the model."""
+        return self.status == "failed" and self.contact_reach_over_Rp > self.band_over_Rp - BAND_EDGE_OVER_RP
+
+    def label(self, first_band: float) -> str:
+        reached = f"{self.reached_Pa:.1f} Pa" if self.reached_Pa > 0 else "no state"
+        band = f" (band {self.band_over_Rp:g} Rp)" if self.band_over_Rp != first_band else ""
+        return f"{reached} at mouth {self.mouth_size_over_Rp:.3g} Rp{band}"
 
 
 @dataclass
 class MeshCheck:
-    """The attempts of one run, up to `levels` refinements after the first."""
+    """The attempts of one run, up to `levels` refinements after the first, each level repeated
+    with a wider band where its contact outgrew the band (at most MAX_WIDENINGS in all)."""
 
     levels: int
     attempts: list[Attempt] = field(default_factory=list)
+    level: int = 0  # of the attempt under way
+    done: bool = False
 
     @classmethod
     def of(cls, scene: Scene) -> MeshCheck | None:
@@ -69,37 +102,62 @@ class MeshCheck:
         """Keep an attempt that stopped, or that completed after a stop. Once the check is over (a
         level completed, or the last one stopped) returns the verdict, else ""."""
         if attempt.status == "completed" and not self.attempts:
+            self.done = True
             return ""  # nothing stopped: nothing to check
         self.attempts.append(attempt)
-        over = attempt.status == "completed" or len(self.attempts) > self.levels
-        return verdict(self.attempts) if over and len(self.attempts) > 1 else ""
+        widenings = sum(a.outgrew_band for a in self.attempts)
+        if attempt.outgrew_band:
+            self.done = widenings > MAX_WIDENINGS
+        else:
+            self.done = attempt.status == "completed" or attempt.level >= self.levels
+        return verdict(self.attempts) if self.done and len(self.attempts) > 1 else ""
+
+    def next_scene(self, scene: Scene) -> Scene:
+        """The next attempt: the same sizes with a wider band where the last one's contact
+        outgrew its band, else the next level of sizes on the last band."""
+        last = self.attempts[-1]
+        if not last.outgrew_band:
+            self.level = last.level + 1
+            return refined(scene, self.level, last.band_over_Rp)
+        ahead = last.contact_reach_over_Rp + BAND_AHEAD_OVER_RP
+        return refined(scene, last.level, max(math.ceil(2 * ahead) / 2, last.band_over_Rp + 0.5))
 
 
 def verdict(attempts: list[Attempt]) -> str:
     """One clause for the run's message: what refining the mesh showed about the first stop."""
-    stops = ", ".join(
-        f"{f'{a.reached_Pa:.1f} Pa' if a.reached_Pa > 0 else 'no state'} at mouth {a.mouth_size_over_Rp:.3g} Rp"
-        for a in attempts
-    )
+    first = attempts[0].band_over_Rp
+    stops = ", ".join(a.label(first) for a in attempts)
     last = attempts[-1]
     if last.status == "completed":
         return f"the mesh's stop: on finer meshes the run went on ({stops}, completed)"
     if all(a.reached_Pa <= 0 for a in attempts):
         return f"the same on every mesh tried ({stops})"
-    if len(attempts) < 3:
-        return f"the stop is there on {len(attempts)} meshes ({stops}): two refinements are needed to tell whose it is"
-    if converges([a.reached_Pa for a in attempts]):
+    if last.outgrew_band:
+        return (
+            f"the stop is the mesh's ({stops}): the material on the glass came from "
+            f"{last.contact_reach_over_Rp:.2f} Rp beyond the touch point, where the fine mouth band of "
+            f"{last.band_over_Rp:g} Rp ends, however far it was widened"
+        )
+    compared = [a for a in attempts if not a.outgrew_band]
+    if len(compared) < 3:
+        return (
+            f"the stop is there on {len(compared)} meshes that cover the contact ({stops}): "
+            "two refinements are needed to tell whose it is"
+        )
+    if converges([a.reached_Pa for a in compared]):
         return f"the stop converges with the mesh ({stops}), so it is the model's, not the mesh's"
     return f"the stop moves with the mesh ({stops}): it is the mesh's, not shown to be the model's"
 
 
 def converges(reached: list[float]) -> bool:
-    """Stops on three or more levels agree: no difference between levels above STOP_AGREEMENT, and
-    either all within PATH_NOISE or shrinking with the mesh. (A first refinement that moves the
-    stop by 13% and a second by 1% is not convergence: the E 260 Pa, nu 0.5, Dc/Dp 2 cell does
-    that, and a wider mouth band moves its stop by another 12%.)"""
+    """Stops on three or more levels agree: the differences between levels are all within
+    PATH_NOISE, or they at least halve from level to level and the last is within PATH_NOISE,
+    so that what further refinement could still add (the geometric tail of the differences, at
+    most the last one) is within PATH_NOISE too. (A limit point on a coarse mesh sits on a
+    sawtooth as tall as a mouth element's snap: E 260 Pa, nu 0.5, Dc/Dp 2 peaks at 617.6, 601.1
+    and 596 Pa.)"""
     if len(reached) < 3 or min(reached) <= 0:  # a seating that failed reached no state to compare
         return False
     steps = [abs(b - a) / reached[-1] for a, b in zip(reached, reached[1:])]
-    shrinking = all(later < earlier for earlier, later in zip(steps, steps[1:]))
-    return max(steps) <= STOP_AGREEMENT and (max(steps) <= PATH_NOISE or shrinking)
+    halving = all(later <= 0.5 * earlier for earlier, later in zip(steps, steps[1:]))
+    return max(steps) <= PATH_NOISE or (halving and steps[-1] <= PATH_NOISE)

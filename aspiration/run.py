@@ -111,6 +111,7 @@ def state_row(state: State, scales: Scales) -> dict:
         "volume_change": state.volume_change,
         "max_stretch": state.max_stretch,
         "min_volume_ratio": state.min_volume_ratio,
+        "contact_reach_over_Rp": state.contact_reach,
         "fluid_outflow_um3_per_s": volume_um3 * state.fluid_outflow if fluid else None,
         "fluid_expelled_um3": volume_um3 * state.fluid_expelled if fluid else None,
     }
@@ -159,24 +160,27 @@ def _check_stops(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | No
     attempt_scene = scene
     while True:
         result = _solve_and_write(attempt_scene, out, comm, jit_options, tally, check)
-        if check is None or result.status != "failed" or result.capped or len(check.attempts) > check.levels:
+        if check is None or result.status != "failed" or result.capped or check.done:
             return result
-        attempt_scene = mesh_check.refined(scene, len(check.attempts))
+        attempt_scene = check.next_scene(scene)
         log.info(
-            "%s; repeating the run with every element size divided by sqrt 2 (mouth %.3g Rp) to tell the "
-            "mesh's stop from the model's",
+            "%s; repeating the run with mouth %.3g Rp and a mouth band of %.3g Rp to tell the mesh's stop from "
+            "the model's",
             result.message.split(";")[0],
             attempt_scene.mesh.mouth_size_over_Rp,
+            attempt_scene.mesh.mouth_band_over_Rp,
         )
-        _keep_attempt(out, check.attempts[-1], comm)
+        _keep_attempt(out, check.attempts[-1], scene.mesh.mouth_band_over_Rp, comm)
         tally.counts.clear()  # each attempt's summary counts its own warnings
 
 
-def _keep_attempt(out: Path, attempt: mesh_check.Attempt, comm: MPI.Comm) -> None:
-    """Move a stopped attempt's results into attempts/mouth-<size>Rp/ (the outline stays)."""
+def _keep_attempt(out: Path, attempt: mesh_check.Attempt, band_over_Rp: float, comm: MPI.Comm) -> None:
+    """Move a stopped attempt's results into attempts/mouth-<size>Rp/ (-band-<band>Rp where the
+    check widened the scene's band; the outline stays)."""
     comm.barrier()
     if comm.rank == 0:
-        kept = out / ATTEMPTS / f"mouth-{attempt.mouth_size_over_Rp:.3g}Rp"
+        band = f"-band-{attempt.band_over_Rp:g}Rp" if attempt.band_over_Rp != band_over_Rp else ""
+        kept = out / ATTEMPTS / f"mouth-{attempt.mouth_size_over_Rp:.3g}Rp{band}"
         kept.mkdir(parents=True, exist_ok=True)
         for path in out.iterdir():
             if path.is_file() and (path.name in RESULT_FILES or path.name.startswith("fields")):
@@ -302,14 +306,17 @@ def _record_attempt(result: RunResult, scales: Scales, check: mesh_check.MeshChe
     """Give this run to the mesh check; once the check is over, its verdict joins the message."""
     if check is None or result.capped or result.status not in ("completed", "failed"):
         return
-    states = result.states
+    mesh, states = result.scene.mesh, result.states
+    highest = max(states, key=lambda s: s.suction) if states else None
     verdict = check.record(
         mesh_check.Attempt(
-            len(check.attempts),
-            result.scene.mesh.mouth_size_over_Rp,
+            check.level,
+            mesh.mouth_size_over_Rp,
+            mesh.mouth_band_over_Rp,
             result.status,
-            scales.to_Pa(max(s.suction for s in states)) if states else 0.0,
+            scales.to_Pa(highest.suction) if highest else 0.0,
             states[-1].length if states else 0.0,
+            highest.contact_reach if highest else 0.0,
         )
     )
     result.mesh_check = list(check.attempts)

@@ -14,7 +14,7 @@ from conftest import QUICK, scene_dict
 from aspiration.api import Simulation
 from aspiration.model.config import parse_scene
 from aspiration.solver import continuation, length_control
-from aspiration.solver.driver import AspirationRun, RunFailed
+from aspiration.solver.driver import AspirationRun, RunFailed, State
 from aspiration.solver.length_control import TipLength
 from aspiration.solver.newton import NewtonReport
 
@@ -134,3 +134,28 @@ def test_length_control_that_gives_up_is_not_handed_the_same_stop_again(monkeypa
     with pytest.raises(RunFailed, match=r"below the minimum .*length control gave up \(the test\)"):
         continuation.continue_through(run, [150.0])
     assert len(calls) == 1
+
+
+def _along_L(*points) -> list:
+    """States at (L/Rp, suction) in order, as length control records them."""
+    return [
+        State(k, suction, length, 0, False, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0) for k, (length, suction) in enumerate(points)
+    ]
+
+
+@pytest.mark.fast
+@pytest.mark.parametrize(
+    "tail, limit",
+    [
+        ([(5.1, 590.0), (5.3, 585.0), (5.5, 580.0), (5.7, 570.0)], True),  # 3% down over 0.6 Rp of L
+        ([(5.1, 590.0), (5.3, 599.0), (5.5, 592.0), (5.7, 597.0)], False),  # a sawtooth under the peak
+        ([(5.1, 560.0), (5.2, 570.0), (5.3, 575.0)], False),  # 4% down, but over 0.3 Rp only
+        ([(5.1, 470.0)], True),  # 22% below at once
+    ],
+)
+def test_a_suction_that_stays_below_its_peak_on_average_over_half_an_Rp_of_L_is_past_a_limit_point(tail, limit):
+    """E 260 Pa, nu 0.5, Dc/Dp 2 on a 2.5 Rp band: the suction peaks near 600 Pa at L/Rp 5 and
+    falls 5-9% over the next Rp of L, with a sawtooth of about 2% (aspiration.mesh_check)."""
+    states = _along_L((4.0, 560.0), (5.0, 600.0), *tail)
+    peak = states[1]
+    assert length_control.fell_past_peak(peak, states) is limit

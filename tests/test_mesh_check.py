@@ -10,7 +10,7 @@ from conftest import QUICK, scene_dict
 
 import aspiration.run
 from aspiration.api import Simulation, Solution
-from aspiration.mesh_check import Attempt, converges, refined, verdict
+from aspiration.mesh_check import Attempt, MeshCheck, converges, refined, verdict
 from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
 
@@ -32,7 +32,9 @@ def test_each_level_divides_every_size_by_sqrt_2_and_two_levels_halve_them():
         ((278.2, 276.7, 274.7), True),  # E 260 Pa, nu 0.3, Dc/Dp 2: the lip crushes the cell, (S4)
         ((70.95, 70.58, 70.32), True),  # Dc/Dp 1.3: the limit point, differences shrinking
         ((642.7, 647.8, 655.8), False),  # E 260 Pa, nu 0.3, Dc/Dp 3: the stop climbs with the mesh
-        ((481.9, 545.1, 540.8), False),  # E 260 Pa, nu 0.5, Dc/Dp 2: 13% and then 1% (the band, not the sizes)
+        ((617.6, 601.1, 596.0), True),  # E 260 Pa, nu 0.5, Dc/Dp 2, band 2.5 Rp: 2.7%, then 0.9%
+        ((536.2, 506.1, 524.8), False),  # 5.9% and 3.6%: not halving
+        ((600.0, 590.0, 584.0), False),  # 1.7% and 1.0%: not halving
         ((513.6, 511.0, 509.5), True),  # E 480 Pa, nu 0.3, Dc/Dp 2: (S4) again
         ((685.6, 685.3, 677.1), False),  # E 480 Pa, nu 0.4, Dc/Dp 2: 0.04% and then 1.2%
         ((300.0, 290.0, 299.0), False),  # 3% apart and not shrinking
@@ -44,11 +46,46 @@ def test_a_stop_is_the_models_only_if_it_stays_put_under_two_refinements(reached
     assert converges(list(reached)) is model_s
 
 
-def _attempts(*reached, last="failed"):
+def _attempts(*reached, last="failed", reach=0.5):
     return [
-        Attempt(k, 0.07 * 0.5 ** (k / 2), last if k == len(reached) - 1 else "failed", p, 1.0)
+        Attempt(k, 0.07 * 0.5 ** (k / 2), 1.0, last if k == len(reached) - 1 else "failed", p, 1.0, reach)
         for k, p in enumerate(reached)
     ]
+
+
+def test_a_widened_band_reaches_past_the_contact_and_the_contact_surface_past_the_band():
+    scene = parse_scene(scene_dict())
+    wide = refined(scene, 0, 2.5).mesh
+    assert (wide.mouth_band_over_Rp, wide.contact_margin_over_Rp) == (2.5, 3.5)
+    assert wide.mouth_size_over_Rp == scene.mesh.mouth_size_over_Rp
+    assert refined(scene, 0, 0.5) is scene  # never narrower than the scene's own band
+
+
+def test_a_stop_with_contact_from_beyond_the_band_is_repeated_on_the_same_sizes_with_a_wider_band():
+    """E 260 Pa, nu 0.5, Dc/Dp 2 on the default mesh: contact from 1.24 Rp of a 1 Rp band."""
+    scene = parse_scene(scene_dict())
+    check = MeshCheck(levels=2)
+    assert check.record(Attempt(0, 0.07, 1.0, "failed", 481.9, 2.71, 1.24)) == ""
+    wider = check.next_scene(scene).mesh
+    assert (check.level, wider.mouth_size_over_Rp, wider.mouth_band_over_Rp) == (0, scene.mesh.mouth_size_over_Rp, 2.5)
+    assert check.record(Attempt(0, 0.07, 2.5, "failed", 605.0, 4.9, 1.9)) == ""  # inside: now refine
+    finer = check.next_scene(scene).mesh
+    assert (check.level, finer.mouth_band_over_Rp) == (1, 2.5)
+    assert finer.mouth_size_over_Rp == pytest.approx(scene.mesh.mouth_size_over_Rp / 2**0.5)
+    assert check.record(Attempt(1, 0.0495, 2.5, "failed", 600.6, 6.1, 2.0)) == ""
+    check.next_scene(scene)
+    said = check.record(Attempt(2, 0.035, 2.5, "failed", 596.0, 5.7, 1.9))
+    assert check.done and "so it is the model's" in said  # 605, 600.6, 596: the 482 is not compared
+    assert "481.9 Pa at mouth 0.07 Rp, 605.0 Pa at mouth 0.07 Rp (band 2.5 Rp)" in said
+
+
+def test_contact_that_outgrows_every_widened_band_is_the_meshs_stop():
+    check = MeshCheck(levels=2)
+    said = ""
+    for band in (1.0, 2.5, 4.0):
+        assert not check.done
+        said = check.record(Attempt(0, 0.07, band, "failed", 500.0, 3.0, band))
+    assert check.done and "the stop is the mesh's" in said and "band of 4 Rp ends" in said
 
 
 def test_the_verdict_names_every_level_and_whose_stop_it_is():

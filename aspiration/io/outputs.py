@@ -32,6 +32,7 @@ CSV_COLUMNS = (
     "volume_change",
     "max_stretch",
     "min_volume_ratio",
+    "contact_reach_over_Rp",
     "fluid_outflow_um3_per_s",
     "fluid_expelled_um3",
 )

@@ -434,8 +434,9 @@ class SolverSettings(Strict):
     refine_on_stop: Annotated[int, Field(ge=0, le=4)] = Field(
         2,
         description="how many times `aspirate run` repeats a stopped equilibrium run with every element "
-        "size divided by sqrt 2 (aspiration.mesh_check): a finer mesh that completes is the result, and "
-        "stops that agree on every level are reported as the model's; 0: off",
+        "size divided by sqrt 2 (aspiration.mesh_check), first widening the mouth band where the contact "
+        "outgrew it: a finer mesh that completes is the result, and stops that agree on every level are "
+        "reported as the model's; 0: off",
     )
 
 

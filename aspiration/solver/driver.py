@@ -60,6 +60,7 @@ class State:
     volume_change: float
     max_stretch: float
     min_volume_ratio: float  # the smallest J anywhere in the cell
+    contact_reach: float  # where the material on the glass came from (ContactState.reach)
     newton: tuple[NewtonReport, ...] = field(repr=False, default=())
     time: float | None = None  # protocol time (s); None in equilibrium runs
     fluid_outflow: float | None = None  # biphasic: volume / s leaving through the surface (Rp^3 / s, 2 pi dropped)
@@ -197,6 +198,7 @@ class AspirationRun:
             volume_change=eq.volume(),
             max_stretch=eq.stretch(),
             min_volume_ratio=eq.squeeze(),
+            contact_reach=eq.contact.reach(),
             newton=tuple(reports),
             time=self.time,
             fluid_outflow=outflow,

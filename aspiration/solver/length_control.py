@@ -9,9 +9,9 @@ stop, steps L up and watches the suction the cell needs:
 
 - it comes back up to the target pressure: the run lands on the target by the secant in L
   and goes on under pressure control. That was Newton failing, not the model;
-- it peaks and falls `LIMIT_DROP` below the peak: a limit point of the model. Past the peak a
-  larger suction has no equilibrium nearby, so the cell is drawn in (the small cell's case), and
-  the run stops saying so, with the peak;
+- it peaks and falls: a limit point of the model (`fell_past_peak`). Past the peak a larger
+  suction has no equilibrium nearby, so the cell is drawn in (the small cells' case), and the run
+  stops saying so, with the peak;
 - neither within `SPAN_OVER_RP` of L, or the length-controlled solve fails too: pressure control
   goes on from the last state kept (aspiration.solver.continuation), and a stop's message
   carries what was found.
@@ -36,6 +36,11 @@ if TYPE_CHECKING:
     from aspiration.solver.driver import AspirationRun, State
 
 LIMIT_DROP = 0.2  # the suction this far below its peak along L: a limit point (a snap of the mesh dips ~5%)
+# or on average this far below it over LIMIT_WINDOW_OVER_RP of L past it: a gentler limit, whose
+# fall a snap of the mesh could hide at any one state, but not over 7 mouth elements (mean of a
+# flat sawtooth about 1% below its top); E 260 Pa, nu 0.5, Dc/Dp 2 falls 5-9% over 1 Rp past its peak
+LIMIT_FALL = 0.025
+LIMIT_WINDOW_OVER_RP = 0.5
 SPAN_OVER_RP = 1.0  # how far L is followed without the suction coming back or falling
 STEP_OVER_MOUTH = 0.5  # the first L step, in mouth element sizes; the largest is one element
 MIN_STEP_OVER_MOUTH = 1.0 / 64
@@ -103,10 +108,24 @@ def follow_length(run: AspirationRun, target: float) -> LengthOutcome:
         highest = max(highest, state, key=lambda s: s.suction)
         if state.suction > peak.suction:
             peak = state
-        elif peak.suction - state.suction > LIMIT_DROP * peak.suction:
+        elif fell_past_peak(peak, run.states[since:]):
             return LengthOutcome(False, _limit(sc, peak, state), limit=True)
         step = min(1.5 * step, mouth)
     return LengthOutcome(False, _found(sc, start, highest, f"over {SPAN_OVER_RP:g} Rp of L"))
+
+
+def fell_past_peak(peak: State, states: list[State]) -> bool:
+    """The suction along L (states, the last one now) has fallen past its peak: LIMIT_DROP
+    below it now, or LIMIT_FALL below it on average over the last LIMIT_WINDOW_OVER_RP of L,
+    all of it past the peak."""
+    now = states[-1]
+    if peak.suction - now.suction > LIMIT_DROP * peak.suction:
+        return True
+    since = now.length - LIMIT_WINDOW_OVER_RP
+    if peak.length >= since:
+        return False
+    window = [s.suction for s in states if s.step > peak.step and s.length >= since]
+    return float(np.mean(window)) < (1.0 - LIMIT_FALL) * peak.suction
 
 
 def _land(

@@ -86,9 +86,9 @@ class TipDisplacement:
 class ContactState:
     """Contact on the candidate surface, sampled where the contact force is integrated.
 
-    Penetration, contact pressure and seal angle are evaluated at the Gauss points of the
-    contact facets (a coarse facet can touch the fillet between its nodes). The nodal
-    `pressure_expression` is what the writer stores.
+    Penetration, contact pressure, seal angle and where the material came from are evaluated at
+    the Gauss points of the contact facets (a coarse facet can touch the fillet between its
+    nodes). The nodal `pressure_expression` is what the writer stores.
     """
 
     def __init__(self, problem: AspirationProblem):
@@ -102,15 +102,17 @@ class ContactState:
         tdim = mesh.topology.dim
         facet_cell = basix.cell.subentity_types(mesh.basix_cell())[tdim - 1][0]
         points, _ = basix.make_quadrature(facet_cell, SURFACE_QUADRATURE_DEGREE)
-        sampled = ufl.as_vector([contact.pressure(x), contact.penetration(x), problem.seal.angle_of(x)])
+        sampled = ufl.as_vector(
+            [contact.pressure(x), contact.penetration(x), problem.seal.angle_of(x), _arc_from_touch(geometry)]
+        )
         self._expression = fem.Expression(sampled, points)
         self._mesh = mesh
-        self._values = np.zeros((0, 3))
+        self._values = np.zeros((0, 4))
 
     def update(self) -> None:
         """Sample the current state (call after every solve)."""
         if self._entities.size:
-            self._values = self._expression.eval(self._mesh, self._entities).reshape(-1, 3)
+            self._values = self._expression.eval(self._mesh, self._entities).reshape(-1, 4)
 
     def max_penetration(self) -> float:
         return global_max(self._mesh.comm, self._values[:, 1])
@@ -126,6 +128,20 @@ class ContactState:
             return None
         centroid = comm.allreduce(float((t[pressed] * a[pressed]).sum())) / total
         return global_min(comm, a[pressed]), centroid, global_max(comm, a[pressed])
+
+    def reach(self) -> float:
+        """How far from the touch point (reference arc length along the surface, bath side
+        positive, in Rp) the material pressed on the glass came from: the mesh must be fine
+        there (aspiration.mesh_check). 0 without contact."""
+        pressed = self._values[:, 0] > 0
+        return max(global_max(self._mesh.comm, self._values[pressed, 3]), 0.0)
+
+
+def _arc_from_touch(geometry) -> ufl.core.expr.Expr:
+    """Reference arc length on the sphere from the point that first touched the lip."""
+    place = geometry.placement
+    X = ufl.SpatialCoordinate(geometry.mesh)
+    return place.cell_radius * (ufl.atan2(X[0], X[1] - place.centre_z) - place.touch_polar_angle)
 
 
 class SurfaceFolds:
