@@ -122,4 +122,4 @@ def test_a_stop_blames_the_volumetric_energy_only_where_it_is_soft(nu, volumetri
     material = {"model": "elastic", "youngs_modulus_Pa": 260.0, "poissons_ratio": nu, "volumetric": volumetric}
     scene = parse_scene(scene_dict(material=material))
     run = SimpleNamespace(states=[SimpleNamespace(min_volume_ratio=-0.3)], scene=scene)
-    assert ("(S4)'s quadratic volumetric energy" in AspirationRun._crushed(run)) == says_crushed
+    assert ("(S4)'s quadratic volumetric energy" in AspirationRun.crush_clause(run)) == says_crushed

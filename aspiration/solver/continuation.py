@@ -65,7 +65,7 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
             if outcome.limit:
                 raise RunFailed(
                     f"continuation stopped at {where} (L/Rp = {run.states[handed_over_at].length:.4g}) on the way "
-                    f"to {goal}{note}"
+                    f"to {goal}{note}{run.crush_clause()}"
                 )
             highest = max(state.suction for state in run.states[handed_over_at:])
             retry_above = highest * (1 + RETRY_GAIN)

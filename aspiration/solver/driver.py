@@ -147,11 +147,11 @@ class AspirationRun:
         except StepTooSmall as exc:
             raise RunFailed(
                 f"continuation stopped at {where} (L/Rp = {self.states[-1].length:.4g}) on the way to {goal}: "
-                f"{exc} (last Newton: {reports[-1].reason}){self._crushed()}"
+                f"{exc} (last Newton: {reports[-1].reason}){self.crush_clause()}"
             ) from None
         log.debug("step from %s failed (%s): cut to %.3g", where, reports[-1].reason, controller.increment)
 
-    def _crushed(self) -> str:
+    def crush_clause(self) -> str:
         """What a stop means when the lip has squeezed material nearly flat under (S4). Above
         NEARLY_INCOMPRESSIBLE_NU kappa is over 3 E, far above the contact pressure, and the mixed
         pressure holds J near 1 at the Gauss points: J <= 0 at a node there is the mesh's."""

@@ -29,8 +29,9 @@ REACHES_700 = {
     *itertools.product((480.0,), (0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
     *itertools.product((700.0,), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
 }
-# stops that stay put when the run repeats itself on finer meshes: the lip crushing the cell, (S4)
-MODEL_LIMITS = {(260.0, 0.3, 10.0), (260.0, 0.4, 10.0), (480.0, 0.3, 10.0)}
+# stops that stay put when the run repeats itself on finer meshes (on a mouth band widened to
+# cover the contact): the lip crushing the cell, (S4), and the incompressible small cell drawn in
+MODEL_LIMITS = {(260.0, 0.3, 10.0), (260.0, 0.4, 10.0), (480.0, 0.3, 10.0), (260.0, 0.5, 10.0)}
 # the softest incompressible cell (the surface layer), one that needs length control, and the
 # smallest cells at the largest L
 CI = {(260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}

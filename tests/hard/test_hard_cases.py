@@ -168,14 +168,17 @@ CRUSHED = dict(
 def test_a_stop_where_the_lip_crushes_the_cell_says_it_is_the_models_limit(tmp_path):
     """(S4)'s volumetric pressure is bounded by kappa, so the lip can squeeze material flat: this
     scene stops near 275 Pa on every mesh tried (docs/robustness.md) with J near 0 under the lip.
-    The run repeats itself on two finer meshes, finds the stop where it was, and says it is the
-    model's; the log volumetric energy, whose pressure grows without bound, completes."""
+    Its contact has by then outgrown the 1 Rp mouth band, so the run repeats itself with a wider
+    band and then on two finer meshes, finds the stop where it was, and says it is the model's;
+    the log volumetric energy, whose pressure grows without bound, completes."""
     quadratic = run_scene(parse_scene(scene_dict(**CRUSHED)), tmp_path / "quadratic")
     check_clean_stop(quadratic, tmp_path / "quadratic")
     assert quadratic.states[-1].min_volume_ratio < 0.05
     assert "material.volumetric: log" in quadratic.message
     assert "the stop converges with the mesh" in quadratic.message and "so it is the model's" in quadratic.message
-    assert [a.status for a in quadratic.mesh_check] == ["failed"] * 3
+    first, *compared = quadratic.mesh_check
+    assert first.outgrew_band and compared[0].band_over_Rp > first.band_over_Rp, quadratic.mesh_check
+    assert [(a.level, a.outgrew_band) for a in compared] == [(0, False), (1, False), (2, False)]
     assert all(265.0 < a.reached_Pa < 280.0 for a in quadratic.mesh_check), quadratic.mesh_check
     crushed = dict(CRUSHED, material={**CRUSHED["material"], "volumetric": "log"})
     log = run_scene(parse_scene(scene_dict(**crushed)), tmp_path / "log")
