@@ -138,10 +138,14 @@ class ContactState:
 
 
 def _arc_from_touch(geometry) -> ufl.core.expr.Expr:
-    """Reference arc length on the sphere from the point that first touched the lip."""
-    place = geometry.placement
-    X = ufl.SpatialCoordinate(geometry.mesh)
-    return place.cell_radius * (ufl.atan2(X[0], X[1] - place.centre_z) - place.touch_polar_angle)
+    """Reference arc length on the sphere from the point that first touched the lip (the sizes
+    enter as Constants, so that another cell reuses the compiled expression)."""
+    place, mesh = geometry.placement, geometry.mesh
+    radius, centre, touch = (
+        fem.Constant(mesh, v) for v in (place.cell_radius, place.centre_z, place.touch_polar_angle)
+    )
+    X = ufl.SpatialCoordinate(mesh)
+    return radius * (ufl.atan2(X[0], X[1] - centre) - touch)
 
 
 class SurfaceFolds:
