@@ -29,9 +29,15 @@ REACHES_700 = {
     *itertools.product((480.0,), (0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
     *itertools.product((700.0,), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)),
 }
-# stops that stay put when the run repeats itself on finer meshes (on a mouth band widened to
-# cover the contact): the lip crushing the cell, (S4), and the incompressible small cell drawn in
-MODEL_LIMITS = {(260.0, 0.3, 10.0), (260.0, 0.4, 10.0), (480.0, 0.3, 10.0), (260.0, 0.5, 10.0)}
+# The small cells that stop: each is drawn in at a limit point that stays put when the run
+# repeats itself on finer meshes (on a mouth band widened to cover the contact). The problem
+# scales with dp/E, so the limit's dp/E depends on nu alone: E 260 and 480 Pa must agree.
+MODEL_LIMITS = {
+    *itertools.product((260.0,), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0,)),
+    (480.0, 0.3, 10.0),
+    (480.0, 0.4, 10.0),
+}
+LIMIT_DP_OVER_E = {0.3: 1.050, 0.4: 1.361, 0.45: 1.655, 0.49: 2.10, 0.5: 2.29}  # on the finest level
 # the softest incompressible cell (the surface layer), one that needs length control, and the
 # smallest cells at the largest L
 CI = {(260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
@@ -61,6 +67,8 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
         assert scene not in REACHES_700, result.message
         check_clean_stop(result, tmp_path)
         assert ("so it is the model's" in result.message) == (scene in MODEL_LIMITS), result.message
+        E, nu, _ = scene
+        assert result.mesh_check[-1].reached_Pa / E == pytest.approx(LIMIT_DP_OVER_E[nu], rel=0.01)
         return
     requested = [s.length for s in result.states if s.requested]
     assert len(requested) == 1 + len(PRESSURES_PA)
