@@ -25,14 +25,13 @@ import math
 from dataclasses import dataclass, field
 
 from aspiration.model.config import Scene
+from aspiration.solver.quantities import BAND_EDGE_OVER_RP
 
 # Differences of the stop's suction between levels that are this small (relative) are within what
 # the load path alone moves a stop by on one mesh (E 260 Pa, nu 0.3, Dc/Dp 2: 273.5-278 Pa)
 PATH_NOISE = 0.01
-# contact from this close to the band's end is on the graded mesh beyond it (2-3 mouth elements
-# grade it); E 260 Pa, nu 0.5, Dc/Dp 2 stopped with contact from 1.24 Rp of a 1 Rp band and from
-# 1.94 Rp of a 2 Rp one
-BAND_EDGE_OVER_RP = 0.25
+# BAND_EDGE_OVER_RP: E 260 Pa, nu 0.5, Dc/Dp 2 stopped with contact from 1.24 Rp of a 1 Rp band
+# and from 1.94 Rp of a 2 Rp one
 BAND_AHEAD_OVER_RP = 1.0  # a widened band reaches this far past that material, rounded up to 0.5 Rp
 MAX_WIDENINGS = 2
 

@@ -123,3 +123,12 @@ def test_a_stop_blames_the_volumetric_energy_only_where_it_is_soft(nu, volumetri
     scene = parse_scene(scene_dict(material=material))
     run = SimpleNamespace(states=[SimpleNamespace(min_volume_ratio=-0.3)], scene=scene)
     assert ("(S4)'s quadratic volumetric energy" in AspirationRun.crush_clause(run)) == says_crushed
+
+
+def test_contact_from_beyond_the_mouth_band_is_warned_once(tmp_path):
+    """A band too narrow for the aspiration: the coarse mesh beyond it reaches the lip."""
+    scene = write_scene(tmp_path / "scene.yaml", **QUICK, mesh__mouth_band_over_Rp=0.3)
+    assert main(["-q", "run", str(scene), "--out", str(tmp_path / "out")]) == EXIT_OK
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    [warning] = [w for w in summary["warnings"] if "fine mouth band" in w["message"]]
+    assert "mesh.mouth_band_over_Rp = 0.3" in warning["message"] and warning["count"] == 1

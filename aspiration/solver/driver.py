@@ -21,6 +21,7 @@ from aspiration.model.problem import AspirationProblem
 from aspiration.model.scales import Scales
 from aspiration.solver.equilibrium import Equilibrium
 from aspiration.solver.newton import Border, NewtonReport
+from aspiration.solver.quantities import BAND_EDGE_OVER_RP
 from aspiration.solver.seating import SeatingFailed, seat
 from aspiration.solver.signals import StopOnSignals, request_stop, stop_requested
 from aspiration.solver.stepping import StepTooSmall
@@ -86,6 +87,7 @@ class AspirationRun:
         self.step_factors: list[float] = []  # what the history's error monitors suggest
         self.expelled = 0.0  # fluid volume expelled since the tare (biphasic), Rp^3 / (2 pi)
         self.warned_inverted = False
+        self.warned_past_band = False
 
     # -- the stages ----------------------------------------------------------------------------
     def seat(self) -> State:
@@ -179,6 +181,23 @@ class AspirationRun:
             state.min_volume_ratio,
         )
 
+    def _warn_if_past_band(self, state: State) -> None:
+        """Once per run: material from beyond the fine mouth band has reached the glass, so the
+        elements on the lip are coarser than the mouth size (the mesh check widens the band of a
+        run that stops there)."""
+        band = self.scene.mesh.mouth_band_over_Rp
+        if state.contact_reach <= band - BAND_EDGE_OVER_RP or self.warned_past_band:
+            return
+        self.warned_past_band = True
+        log.warning(
+            "at dp = %.4g Pa the material on the glass comes from %.2f Rp beyond the touch point, the end of the "
+            "fine mouth band (mesh.mouth_band_over_Rp = %g; the CSV's contact_reach_over_Rp has it per state): L "
+            "from here on carries the coarser mesh's error; widen the band (docs/robustness.md)",
+            self.scales.to_Pa(state.suction),
+            state.contact_reach,
+            band,
+        )
+
     def record(self, reports: list[NewtonReport], requested: bool) -> State:
         eq = self.eq
         outflow = expelled = None
@@ -206,6 +225,7 @@ class AspirationRun:
         )
         self.states.append(state)
         self._warn_if_inverted(state)
+        self._warn_if_past_band(state)
         self.on_state(state)
         if self.problem.history is not None:
             self.step_factors = self.problem.history.commit(self.problem.w)

@@ -23,6 +23,10 @@ from aspiration.model.geometry import SURFACE_QUADRATURE_DEGREE
 from aspiration.model.problem import AspirationProblem
 from forms.kinematics import radius
 
+# contact from this close to the mouth band's end (Rp) is on the graded mesh beyond it: the 2-3
+# mouth elements over which gmsh grades the size up (aspiration.mesh_check)
+BAND_EDGE_OVER_RP = 0.25
+
 
 def global_max(comm: MPI.Comm, values: np.ndarray) -> float:
     return comm.allreduce(float(values.max()) if values.size else -math.inf, op=MPI.MAX)
