@@ -25,11 +25,18 @@ import math
 from dataclasses import dataclass, field
 
 from aspiration.model.config import Scene
+from aspiration.model.geometry import pipette_wall
+from aspiration.model.scales import Scales
 from aspiration.solver.quantities import BAND_EDGE_OVER_RP
+from meshes.cell import place_cell
 
 # Differences of the stop's suction between levels that are this small (relative) are within what
 # the load path alone moves a stop by on one mesh (E 260 Pa, nu 0.3, Dc/Dp 2: 273.5-278 Pa)
 PATH_NOISE = 0.01
+# and no difference above this: a first refinement that moves the stop by more is not yet in the
+# range where the differences shrink geometrically (E 260 Pa, nu 0.5, Dc/Dp 2 on the 1 Rp band:
+# 482, 545, 541 Pa, which a wider band moved to 600 Pa)
+STOP_AGREEMENT = 0.05
 # BAND_EDGE_OVER_RP: E 260 Pa, nu 0.5, Dc/Dp 2 stopped with contact from 1.24 Rp of a 1 Rp band
 # and from 1.94 Rp of a 2 Rp one
 BAND_AHEAD_OVER_RP = 1.0  # a widened band reaches this far past that material, rounded up to 0.5 Rp
@@ -58,8 +65,9 @@ def refined(scene: Scene, level: int, band_over_Rp: float | None = None) -> Scen
 @dataclass(frozen=True)
 class Attempt:
     """One run of the check: its mesh level and mouth band, outcome, the highest suction reached
-    (0 if it reached no state: the seating failed), and where the material on the glass at that
-    suction came from (State.contact_reach)."""
+    (0 if it reached no state: the seating failed), and the farthest the material on the glass
+    came from over the run (State.contact_reach: past the peak too, whose fall length control
+    judges)."""
 
     level: int
     mouth_size_over_Rp: float
@@ -72,7 +80,12 @@ class Attempt:
     @property
     def outgrew_band(self) -> bool:
         """A stop with the coarse mesh beyond the band on the lip: nothing about the model."""
-        return self.status == "failed" and self.contact_reach_over_Rp > self.band_over_Rp - BAND_EDGE_OVER_RP
+        reached_glass = self.reached_Pa > 0
+        return (
+            self.status == "failed"
+            and reached_glass
+            and self.contact_reach_over_Rp > self.band_over_Rp - BAND_EDGE_OVER_RP
+        )
 
     def label(self, first_band: float) -> str:
         reached = f"{self.reached_Pa:.1f} Pa" if self.reached_Pa > 0 else "no state"
@@ -87,6 +100,7 @@ class MeshCheck:
 
     levels: int
     attempts: list[Attempt] = field(default_factory=list)
+    largest_band: float = math.inf  # the cell's surface allows no wider band (Rp)
     level: int = 0  # of the attempt under way
     done: bool = False
 
@@ -95,7 +109,8 @@ class MeshCheck:
         """Equilibrium runs only: a time protocol's stop has no single suction to compare."""
         if scene.solver.refine_on_stop == 0 or scene.loading.protocol is not None:
             return None
-        return cls(scene.solver.refine_on_stop)
+        cell_radius = Scales.of(scene).length(0.5 * scene.cell.diameter_um)
+        return cls(scene.solver.refine_on_stop, largest_band=place_cell(cell_radius, pipette_wall(scene)).largest_band)
 
     def record(self, attempt: Attempt) -> str:
         """Keep an attempt that stopped, or that completed after a stop. Once the check is over (a
@@ -106,7 +121,7 @@ class MeshCheck:
         self.attempts.append(attempt)
         widenings = sum(a.outgrew_band for a in self.attempts)
         if attempt.outgrew_band:
-            self.done = widenings > MAX_WIDENINGS
+            self.done = widenings > MAX_WIDENINGS or attempt.band_over_Rp >= self.largest_band
         else:
             self.done = attempt.status == "completed" or attempt.level >= self.levels
         return verdict(self.attempts) if self.done and len(self.attempts) > 1 else ""
@@ -118,8 +133,8 @@ class MeshCheck:
         if not last.outgrew_band:
             self.level = last.level + 1
             return refined(scene, self.level, last.band_over_Rp)
-        ahead = last.contact_reach_over_Rp + BAND_AHEAD_OVER_RP
-        return refined(scene, last.level, max(math.ceil(2 * ahead) / 2, last.band_over_Rp + 0.5))
+        ahead = max(math.ceil(2 * (last.contact_reach_over_Rp + BAND_AHEAD_OVER_RP)) / 2, last.band_over_Rp + 0.5)
+        return refined(scene, last.level, min(ahead, self.largest_band))
 
 
 def verdict(attempts: list[Attempt]) -> str:
@@ -128,16 +143,18 @@ def verdict(attempts: list[Attempt]) -> str:
     stops = ", ".join(a.label(first) for a in attempts)
     last = attempts[-1]
     if last.status == "completed":
-        return f"the mesh's stop: on finer meshes the run went on ({stops}, completed)"
+        return f"the mesh's stop: on a wider or finer mesh the run went on ({stops}, completed)"
     if all(a.reached_Pa <= 0 for a in attempts):
         return f"the same on every mesh tried ({stops})"
     if last.outgrew_band:
         return (
-            f"the stop is the mesh's ({stops}): the material on the glass came from "
-            f"{last.contact_reach_over_Rp:.2f} Rp beyond the touch point, where the fine mouth band of "
-            f"{last.band_over_Rp:g} Rp ends, however far it was widened"
+            f"not shown to be the model's ({stops}): the material on the glass came from "
+            f"{last.contact_reach_over_Rp:.2f} Rp beyond the touch point, the end of the fine mouth band, "
+            f"widened to {last.band_over_Rp:g} Rp"
         )
     compared = [a for a in attempts if not a.outgrew_band]
+    if any(a.reached_Pa <= 0 for a in compared):
+        return f"not shown to be the model's ({stops}): the seating failed on a finer mesh"
     if len(compared) < 3:
         return (
             f"the stop is there on {len(compared)} meshes that cover the contact ({stops}): "
@@ -150,13 +167,13 @@ def verdict(attempts: list[Attempt]) -> str:
 
 def converges(reached: list[float]) -> bool:
     """Stops on three or more levels agree: the differences between levels are all within
-    PATH_NOISE, or they at least halve from level to level and the last is within PATH_NOISE,
-    so that what further refinement could still add (the geometric tail of the differences, at
-    most the last one) is within PATH_NOISE too. (A limit point on a coarse mesh sits on a
-    sawtooth as tall as a mouth element's snap: E 260 Pa, nu 0.5, Dc/Dp 2 peaks at 617.6, 601.1
-    and 596 Pa.)"""
+    PATH_NOISE; or none is above STOP_AGREEMENT, they at least halve from level to level and the
+    last is within PATH_NOISE, so that what further refinement could still add (the geometric
+    tail of the differences, at most the last one) is within PATH_NOISE too. (A limit point on a
+    coarse mesh sits on a sawtooth as tall as a mouth element's snap: E 260 Pa, nu 0.5, Dc/Dp 2
+    peaks at 617.6, 601.1 and 596 Pa.)"""
     if len(reached) < 3 or min(reached) <= 0:  # a seating that failed reached no state to compare
         return False
     steps = [abs(b - a) / reached[-1] for a, b in zip(reached, reached[1:])]
     halving = all(later <= 0.5 * earlier for earlier, later in zip(steps, steps[1:]))
-    return max(steps) <= PATH_NOISE or (halving and steps[-1] <= PATH_NOISE)
+    return max(steps) <= PATH_NOISE or (max(steps) <= STOP_AGREEMENT and halving and steps[-1] <= PATH_NOISE)

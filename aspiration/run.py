@@ -163,12 +163,13 @@ def _check_stops(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | No
         if check is None or result.status != "failed" or result.capped or check.done:
             return result
         attempt_scene = check.next_scene(scene)
+        outgrew = check.attempts[-1].outgrew_band
         log.info(
-            "%s; repeating the run with mouth %.3g Rp and a mouth band of %.3g Rp to tell the mesh's stop from "
-            "the model's",
+            "%s; repeating the run with mouth %.3g Rp and a mouth band of %.3g Rp: %s",
             result.message.split(";")[0],
             attempt_scene.mesh.mouth_size_over_Rp,
             attempt_scene.mesh.mouth_band_over_Rp,
+            "its contact had reached the end of the band" if outgrew else "to tell the mesh's stop from the model's",
         )
         _keep_attempt(out, check.attempts[-1], scene.mesh.mouth_band_over_Rp, comm)
         tally.counts.clear()  # each attempt's summary counts its own warnings
@@ -308,6 +309,7 @@ def _record_attempt(result: RunResult, scales: Scales, check: mesh_check.MeshChe
         return
     mesh, states = result.scene.mesh, result.states
     highest = max(states, key=lambda s: s.suction) if states else None
+    reach = max((s.contact_reach for s in states), default=0.0)
     verdict = check.record(
         mesh_check.Attempt(
             check.level,
@@ -316,7 +318,7 @@ def _record_attempt(result: RunResult, scales: Scales, check: mesh_check.MeshChe
             result.status,
             scales.to_Pa(highest.suction) if highest else 0.0,
             states[-1].length if states else 0.0,
-            highest.contact_reach if highest else 0.0,
+            reach,
         )
     )
     result.mesh_check = list(check.attempts)

@@ -29,6 +29,7 @@ class Tags(IntEnum):
 
 
 CELL_MARKER = 1
+LAST_CONTACT_ANGLE = math.radians(170.0)  # the contact-candidate surface ends here at the latest
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,11 @@ class CellPlacement:
         """Polar angle of the touch point seen from the sphere centre, from +z (radians)."""
         r, z = self.touch_point
         return math.atan2(r, z - self.centre_z)
+
+    @property
+    def largest_band(self) -> float:
+        """The arc length from the touch point to LAST_CONTACT_ANGLE: no band can be wider."""
+        return self.cell_radius * (LAST_CONTACT_ANGLE - self.touch_polar_angle)
 
     @property
     def tip(self) -> tuple[float, float]:
@@ -91,7 +97,7 @@ def cell_in_pipette(
     """
     place = place_cell(cell_radius, wall)
     tongue_size = 2.0 * mouth_size if tongue_size is None else tongue_size
-    alpha_end = min(place.touch_polar_angle + contact_margin / cell_radius, math.radians(170.0))
+    alpha_end = min(place.touch_polar_angle + contact_margin / cell_radius, LAST_CONTACT_ANGLE)
     alpha_band = min(place.touch_polar_angle + min(mouth_band, contact_margin) / cell_radius, alpha_end)
     with gmsh_model("cell", comm) as model:
         if model is not None:

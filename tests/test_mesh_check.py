@@ -34,7 +34,9 @@ def test_each_level_divides_every_size_by_sqrt_2_and_two_levels_halve_them():
         ((642.7, 647.8, 655.8), False),  # E 260 Pa, nu 0.3, Dc/Dp 3: the stop climbs with the mesh
         ((617.6, 601.1, 596.0), True),  # E 260 Pa, nu 0.5, Dc/Dp 2, band 2.5 Rp: 2.7%, then 0.9%
         ((536.2, 506.1, 524.8), False),  # 5.9% and 3.6%: not halving
-        ((600.0, 590.0, 584.0), False),  # 1.7% and 1.0%: not halving
+        ((600.0, 590.0, 584.0), False),  # 1.7% and 1.0%: the last above 1%
+        ((600.0, 590.5, 585.0), False),  # 1.6% and 0.94%: the last within 1%, but not halving
+        ((481.9, 545.1, 540.8), False),  # 11.7% and then 0.8%: the first not yet in the asymptotic range
         ((513.6, 511.0, 509.5), True),  # E 480 Pa, nu 0.3, Dc/Dp 2: (S4) again
         ((685.6, 685.3, 677.1), False),  # E 480 Pa, nu 0.4, Dc/Dp 2: 0.04% and then 1.2%
         ((300.0, 290.0, 299.0), False),  # 3% apart and not shrinking
@@ -79,13 +81,13 @@ def test_a_stop_with_contact_from_beyond_the_band_is_repeated_on_the_same_sizes_
     assert "481.9 Pa at mouth 0.07 Rp, 605.0 Pa at mouth 0.07 Rp (band 2.5 Rp)" in said
 
 
-def test_contact_that_outgrows_every_widened_band_is_the_meshs_stop():
+def test_contact_that_outgrows_every_widened_band_is_not_shown_to_be_the_models():
     check = MeshCheck(levels=2)
     said = ""
     for band in (1.0, 2.5, 4.0):
         assert not check.done
         said = check.record(Attempt(0, 0.07, band, "failed", 500.0, 3.0, band))
-    assert check.done and "the stop is the mesh's" in said and "band of 4 Rp ends" in said
+    assert check.done and "not shown to be the model's" in said and "widened to 4 Rp" in said
 
 
 def test_the_verdict_names_every_level_and_whose_stop_it_is():
@@ -141,3 +143,14 @@ def test_a_run_capped_by_max_states_is_not_repeated(tmp_path):
     result = run_scene(scene, tmp_path)
     assert result.status == "failed" and "max_states" in result.message
     assert not result.mesh_check and not (tmp_path / "attempts").exists()
+
+
+def test_a_band_is_never_widened_past_the_cells_surface_and_a_seating_failure_is_not_a_moved_stop():
+    check = MeshCheck(levels=2, largest_band=3.0)
+    check.record(Attempt(0, 0.07, 1.0, "failed", 500.0, 3.0, 2.9))
+    assert check.next_scene(parse_scene(scene_dict())).mesh.mouth_band_over_Rp == 3.0  # not 4
+    said = check.record(Attempt(0, 0.07, 3.0, "failed", 520.0, 4.0, 2.9))
+    assert check.done and "widened to 3 Rp" in said and "not shown to be the model's" in said
+    assert not Attempt(0, 0.07, 0.2, "failed", 0.0, 0.0, 0.0).outgrew_band  # no state: nothing on the glass
+    seating = verdict([*_attempts(500.0, 498.0), Attempt(2, 0.035, 1.0, "failed", 0.0, 0.0, 0.0)])
+    assert "the seating failed on a finer mesh" in seating

@@ -124,8 +124,10 @@ def fell_past_peak(peak: State, states: list[State]) -> bool:
     since = now.length - LIMIT_WINDOW_OVER_RP
     if peak.length >= since:
         return False
-    window = [s.suction for s in states if s.step > peak.step and s.length >= since]
-    return float(np.mean(window)) < (1.0 - LIMIT_FALL) * peak.suction
+    past = [s for s in states if s.step > peak.step]
+    window = [(s.suction, s.length - before.length) for before, s in zip([peak, *past], past) if s.length >= since]
+    suction, spacing = np.array(window).T  # weighted by the L each state stands for: states bunch up
+    return spacing.sum() > 0 and float(np.average(suction, weights=spacing)) < (1.0 - LIMIT_FALL) * peak.suction
 
 
 def _land(
