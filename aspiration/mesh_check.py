@@ -25,10 +25,8 @@ import math
 from dataclasses import dataclass, field
 
 from aspiration.model.config import Scene
-from aspiration.model.geometry import pipette_wall
-from aspiration.model.scales import Scales
+from aspiration.model.geometry import cell_placement
 from aspiration.solver.quantities import BAND_EDGE_OVER_RP
-from meshes.cell import place_cell
 
 # Differences of the stop's suction between levels that are this small (relative) are within what
 # the load path alone moves a stop by on one mesh (E 260 Pa, nu 0.3, Dc/Dp 2: 273.5-278 Pa)
@@ -88,9 +86,15 @@ class Attempt:
         )
 
     def label(self, first_band: float) -> str:
+        """For the verdict: the band only where the check widened it from first_band."""
         reached = f"{self.reached_Pa:.1f} Pa" if self.reached_Pa > 0 else "no state"
         band = f" (band {self.band_over_Rp:g} Rp)" if self.band_over_Rp != first_band else ""
         return f"{reached} at mouth {self.mouth_size_over_Rp:.3g} Rp{band}"
+
+    def directory(self, first_band: float) -> str:
+        """Where its files are kept under attempts/: mouth-<size>Rp, -band-<band>Rp if widened."""
+        band = f"-band-{self.band_over_Rp:g}Rp" if self.band_over_Rp != first_band else ""
+        return f"mouth-{self.mouth_size_over_Rp:.3g}Rp{band}"
 
 
 @dataclass
@@ -109,8 +113,7 @@ class MeshCheck:
         """Equilibrium runs only: a time protocol's stop has no single suction to compare."""
         if scene.solver.refine_on_stop == 0 or scene.loading.protocol is not None:
             return None
-        cell_radius = Scales.of(scene).length(0.5 * scene.cell.diameter_um)
-        return cls(scene.solver.refine_on_stop, largest_band=place_cell(cell_radius, pipette_wall(scene)).largest_band)
+        return cls(scene.solver.refine_on_stop, largest_band=cell_placement(scene).largest_band)
 
     def record(self, attempt: Attempt) -> str:
         """Keep an attempt that stopped, or that completed after a stop. Once the check is over (a

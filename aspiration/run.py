@@ -180,8 +180,7 @@ def _keep_attempt(out: Path, attempt: mesh_check.Attempt, band_over_Rp: float, c
     check widened the scene's band; the outline stays)."""
     comm.barrier()
     if comm.rank == 0:
-        band = f"-band-{attempt.band_over_Rp:g}Rp" if attempt.band_over_Rp != band_over_Rp else ""
-        kept = out / ATTEMPTS / f"mouth-{attempt.mouth_size_over_Rp:.3g}Rp{band}"
+        kept = out / ATTEMPTS / attempt.directory(band_over_Rp)
         kept.mkdir(parents=True, exist_ok=True)
         for path in out.iterdir():
             if path.is_file() and (path.name in RESULT_FILES or path.name.startswith("fields")):

@@ -16,7 +16,7 @@ from mpi4py import MPI
 from aspiration.model.config import Scene
 from aspiration.model.scales import Scales
 from forms.biphasic import cell_size
-from meshes import CellMesh, CellPlacement, PipetteWall, Tags, cell_in_pipette
+from meshes import CellMesh, CellPlacement, PipetteWall, Tags, cell_in_pipette, place_cell
 
 # Facet integrals see the sharp contact onset: they are cheap (1D), so integrate them finely.
 SURFACE_QUADRATURE_DEGREE = 6
@@ -95,13 +95,22 @@ def pipette_wall(scene: Scene) -> PipetteWall:
     )
 
 
+def cell_radius(scene: Scene) -> float:
+    """The cell's radius in units of Rp."""
+    return Scales.of(scene).length(scene.cell.diameter_um / 2)
+
+
+def cell_placement(scene: Scene) -> CellPlacement:
+    """Where the scene's undeformed cell rests on its pipette, without meshing it."""
+    return place_cell(cell_radius(scene), pipette_wall(scene))
+
+
 def build_geometry(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Geometry:
-    scales = Scales.of(scene)
     m = scene.mesh
     tongue = m.tongue_size_over_Rp if m.tongue_size_over_Rp is not None else 2 * m.mouth_size_over_Rp
     wall = pipette_wall(scene)
     cell_mesh = cell_in_pipette(
-        scales.length(scene.cell.diameter_um / 2),
+        cell_radius(scene),
         wall,
         mouth_size=min(m.scaled(m.mouth_size_over_Rp), wall.mouth.size),  # no element wider than the lip's rounding
         tongue_size=m.scaled(tongue),

@@ -86,8 +86,7 @@ class AspirationRun:
         self.markers: list[tuple[str, State]] = []  # (segment end label, state) for summaries
         self.step_factors: list[float] = []  # what the history's error monitors suggest
         self.expelled = 0.0  # fluid volume expelled since the tare (biphasic), Rp^3 / (2 pi)
-        self.warned_inverted = False
-        self.warned_past_band = False
+        self.warned: set[str] = set()  # what this run has warned about once already
 
     # -- the stages ----------------------------------------------------------------------------
     def seat(self) -> State:
@@ -167,36 +166,37 @@ class AspirationRun:
             "material.volumetric: log resists it (docs/robustness.md)"
         )
 
-    def _warn_if_inverted(self, state: State) -> None:
-        """Once per run: a converged state whose elements are inside out at a node (J <= 0 between
-        the Gauss points) is the mesh giving out under the lip, not the material."""
-        if state.min_volume_ratio > 0 or self.warned_inverted:
-            return
-        self.warned_inverted = True
-        log.warning(
-            "at dp = %.4g Pa the lip turns the elements under it inside out (J = %.2g at a node; the CSV's "
-            "min_volume_ratio has it per state): L from here on carries a mesh error beyond the preset's; refine "
-            "mesh.mouth_size_over_Rp or mesh.surface_size_over_Rp (docs/robustness.md)",
-            self.scales.to_Pa(state.suction),
-            state.min_volume_ratio,
-        )
-
-    def _warn_if_past_band(self, state: State) -> None:
-        """Once per run: material from beyond the fine mouth band has reached the glass, so the
-        elements on the lip are coarser than the mouth size (the mesh check widens the band of a
-        run that stops there)."""
+    def _warn_about_the_mesh(self, state: State) -> None:
+        """Once per run each: where the mesh under the lip gives out, L from this state on carries
+        more than the preset's mesh error. Elements inside out at a node (J <= 0 between the Gauss
+        points) are the mesh, not the material; material from beyond the fine mouth band on the
+        glass has coarser elements on the lip (the mesh check widens the band of a run that stops
+        there)."""
         band = self.scene.mesh.mouth_band_over_Rp
-        if state.contact_reach <= band - BAND_EDGE_OVER_RP or self.warned_past_band:
-            return
-        self.warned_past_band = True
-        log.warning(
-            "at dp = %.4g Pa the material on the glass comes from %.2f Rp beyond the touch point, the end of the "
-            "fine mouth band (mesh.mouth_band_over_Rp = %g; the CSV's contact_reach_over_Rp has it per state): L "
-            "from here on carries the coarser mesh's error; widen the band (docs/robustness.md)",
-            self.scales.to_Pa(state.suction),
-            state.contact_reach,
-            band,
-        )
+        if state.min_volume_ratio <= 0:
+            self._warn_once(
+                "inverted",
+                "the lip turns the elements under it inside out (J = %.2g at a node; the CSV's min_volume_ratio "
+                "has it per state): L from here on carries a mesh error beyond the preset's; refine "
+                "mesh.mouth_size_over_Rp or mesh.surface_size_over_Rp",
+                state,
+                state.min_volume_ratio,
+            )
+        if state.contact_reach > band - BAND_EDGE_OVER_RP:
+            self._warn_once(
+                "past band",
+                "the material on the glass comes from %.2f Rp beyond the touch point, the end of the fine mouth "
+                "band (mesh.mouth_band_over_Rp = %g; the CSV's contact_reach_over_Rp has it per state): L from "
+                "here on carries the coarser mesh's error; widen the band",
+                state,
+                state.contact_reach,
+                band,
+            )
+
+    def _warn_once(self, key: str, what: str, state: State, *args) -> None:
+        if key not in self.warned:
+            self.warned.add(key)
+            log.warning(f"at dp = %.4g Pa {what} (docs/robustness.md)", self.scales.to_Pa(state.suction), *args)
 
     def record(self, reports: list[NewtonReport], requested: bool) -> State:
         eq = self.eq
@@ -224,8 +224,7 @@ class AspirationRun:
             fluid_expelled=expelled,
         )
         self.states.append(state)
-        self._warn_if_inverted(state)
-        self._warn_if_past_band(state)
+        self._warn_about_the_mesh(state)
         self.on_state(state)
         if self.problem.history is not None:
             self.step_factors = self.problem.history.commit(self.problem.w)
