@@ -204,7 +204,13 @@ def richardson_reference(study: list[dict], family: str) -> tuple[list[float] | 
     d1, d2 = abs(c[-1] - m[-1]), abs(m[-1] - f[-1])
     order = float(np.log(d1 / d2) / np.log(ratio)) if d1 > 0 and d2 > 0 else None
     if order is None or not 0.5 <= order <= 5:
-        return list(f), order, f"finest level (observed order {order} outside [0.5, 5])"
+        return (
+            list(f),
+            order,
+            f"finest level (observed order {order:.2f} outside [0.5, 5])"
+            if order is not None
+            else "finest level (no observed order)",
+        )
     return (
         list(f + (f - m) / (ratio**order - 1)),
         order,
@@ -221,14 +227,14 @@ def default_mesh() -> tuple[str, float]:
 
 
 def elastic_budget(process: list[dict], study: list[dict], default: tuple[str, float]) -> list[str]:
-    """What the warm elastic example spends, against the issue's 3 s target."""
+    """What the warm elastic example spends, against the issue's target (2 s, 100 Newton iterations)."""
     run = next(r for r in process if r["example"] == "elastic")
     level = next((r for r in study if (r["family"], r["mouth"]) == default), None)
     startup = run["warm_s"] - run["mesh_s"] - run["jit_s"] - run["solve_s"] - run["io_s"]
     its = run["newton"] + run["seating_newton"]
     lines = [
         "",
-        "## The elastic example against the 3 s target",
+        "## The elastic example against its target (2 s, 15 states, 100 Newton iterations)",
         "",
         f"Warm, the whole process takes {run['warm_s']:.1f} s: {startup:.2f} s of Python start-up and imports "
         f"(dolfinx, petsc4py, pydantic), {run['mesh_s'] + run['jit_s']:.2f} s of mesh and cached forms, "
@@ -296,14 +302,15 @@ def write_report(process: list[dict], study: list[dict], timing: list[dict], fit
         "",
         "Cold: empty JIT cache; warm: the same command again. The split is from summary.json of the warm run.",
         "",
-        "| example | cold (s) | warm (s) | mesh (s) | forms (s) | solve (s) | I/O (s) | states | Newton its | dofs "
-        "| final L/Rp |",
+        "| example | cold (s) | warm (s) | mesh (s) | forms (s) | solve (s) | I/O (s) | states "
+        "| Newton its (seating) | dofs | final L/Rp |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in process:
         lines.append(
             f"| {r['example']} | {r['cold_s']:.1f} | {r['warm_s']:.1f} | {r['mesh_s']:.2f} | {r['jit_s']:.2f} | "
-            f"{r['solve_s']:.2f} | {r['io_s']:.2f} | {r['states']} | {r['newton']} | {r['dofs']} | "
+            f"{r['solve_s']:.2f} | {r['io_s']:.2f} | {r['states']} | "
+            f"{r['newton'] + r['seating_newton']} ({r['seating_newton']}) | {r['dofs']} | "
             f"{r['final_L_over_Rp']:.5f} |"
         )
     values = ", ".join(f"{k} = {v['value']:.4g} +- {v['stderr']:.2g}" for k, v in fit["parameters"].items())
