@@ -112,6 +112,15 @@ def test_seating_regularisation_vanishes_from_L(tmp_path):
     assert np.max(np.abs(default - other)) < 1e-6
 
 
+def test_the_rungs_tolerance_leaves_no_trace(tmp_path):
+    """The rungs are solved loosely (solver.seating.rtol) and the tare state tightly: the same L/Rp
+    to 1e-8 as with every rung solved to solver.newton.rtol."""
+    common = {"mesh__mouth_size_over_Rp": 0.08, "loading__pressures_Pa": [100.0]}
+    default, _ = lengths(tmp_path / "a", **common)
+    tight, _ = lengths(tmp_path / "b", **common, solver__seating__rtol=1e-9)
+    assert np.max(np.abs(default - tight)) < 1e-8
+
+
 def test_a_cell_that_slides_off_without_the_spring_gets_a_softer_rung():
     """A small cell under a large tare/E (Dc/Dp 1.3, E 260 Pa) leaves the lip when the last rung's
     0.1 E/Rp spring is removed; seating relaxes the spring tenfold more, and then the cell seats."""
@@ -132,7 +141,8 @@ def test_a_cell_that_slides_off_without_the_spring_gets_a_softer_rung():
     eq.solve = spy
     run = AspirationRun(sim.scene, sim.problem, eq, lambda state: None)
     run.seat()  # raises SeatingFailed if it cannot
-    assert springs == pytest.approx([10.0, 0.1, 0.0, 0.01, 0.0])
+    assert springs[:3] == pytest.approx([10.0, 0.1, 0.0])  # the removal from 0.1 E/Rp fails...
+    assert springs[-2:] == pytest.approx([0.01, 0.0])  # ...and succeeds from 0.01 (a rung split on the way)
     assert run.states and run.states[0].length == 0.0
 
 

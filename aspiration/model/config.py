@@ -416,6 +416,11 @@ class SeatingSettings(Strict):
     that fails, the spring is relaxed tenfold more first, down to 1e-4 E/Rp)."""
 
     spring_E_per_Rp: Annotated[list[Positive], Field(min_length=1)] = [10.0, 0.1]
+    rtol: Annotated[float, Field(gt=0, lt=1)] = Field(
+        1e-3,
+        description="the rungs shape the path only, so each is solved to this fraction of its first residual; "
+        "the tare state itself, with the spring removed, to solver.newton.rtol",
+    )
 
 
 class SolverSettings(Strict):

@@ -61,20 +61,21 @@ class Equilibrium:
         self.scene = scene
         sliding = SlidingCorrection(problem) if scene.solver.contact.sliding_correction else None
 
-        def newton(residual, prefix: str) -> NewtonSolver:
+        def newton(residual, prefix: str, settings=scene.solver.newton) -> NewtonSolver:
             return NewtonSolver(
                 residual,
                 problem.w,
                 problem.bcs,
                 prefix=prefix,
-                settings=scene.solver.newton,
+                settings=settings,
                 linear_solver=scene.solver.linear_solver,
                 jit_options=jit_options,
                 correction=sliding,
             )
 
         self.loading = newton(problem.residual, "aspiration_load_")
-        self.seating = newton(problem.seating_residual, "aspiration_seat_")
+        rungs = scene.solver.newton.model_copy(update={"rtol": scene.solver.seating.rtol})
+        self.seating = newton(problem.seating_residual, "aspiration_seat_", rungs)
         self.contact = ContactState(problem)
         self.folds = SurfaceFolds(problem)
         self.tip = TipDisplacement(problem)
