@@ -34,6 +34,7 @@ from aspiration.solver.quantities import (
     TipDisplacement,
     VolumeChange,
 )
+from aspiration.solver.residual_location import ResidualLocation
 from aspiration.solver.sliding import SlidingCorrection
 
 log = logging.getLogger("aspiration")
@@ -60,6 +61,7 @@ class Equilibrium:
         self.problem = problem
         self.scene = scene
         sliding = SlidingCorrection(problem) if scene.solver.contact.sliding_correction else None
+        locate = ResidualLocation(problem.W, problem.geometry.placement)
 
         def newton(residual, prefix: str, settings=scene.solver.newton) -> NewtonSolver:
             return NewtonSolver(
@@ -71,6 +73,7 @@ class Equilibrium:
                 linear_solver=scene.solver.linear_solver,
                 jit_options=jit_options,
                 correction=sliding,
+                locate=locate,
             )
 
         self.loading = newton(problem.residual, "aspiration_load_")

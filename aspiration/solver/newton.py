@@ -27,6 +27,7 @@ skipped; the check is made once per solve.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
@@ -82,11 +83,14 @@ class NewtonReport:
     seconds: float
     damping: tuple[float, ...] = ()  # the step length taken at each iteration
     corrected_attempt: NewtonReport | None = None  # the failed attempt with the step correction, if any
+    largest_residual: str = ""  # a failed solve: where its last residual is largest (ResidualLocation)
 
     def trace(self) -> str:
         """One line per iterate: residual norm and the damping that led to it."""
         steps = (1.0, *self.damping)
         trace = "; ".join(f"{k}: {r:.3e} (x{a:g})" for k, (r, a) in enumerate(zip(self.residual_norms, steps)))
+        if self.largest_residual:
+            trace += f"; {self.largest_residual}"
         if self.corrected_attempt is None:
             return trace
         first = self.corrected_attempt
@@ -116,9 +120,11 @@ class NewtonSolver:
         linear_solver: str = "mumps",
         jit_options: dict | None = None,
         correction: StepCorrection | None = None,
+        locate: Callable[[np.ndarray], str] | None = None,
     ):
         self.w, self.bcs, self.settings = w, list(bcs), settings
         self.correction = correction
+        self.locate = locate  # names where a failed solve's residual is largest (collective)
         options = {"scalar_type": PETSc.ScalarType}
         self.residual_form = fem.form(residual, form_compiler_options=options, jit_options=jit_options)
         jacobian = ufl.derivative(residual, w, ufl.TrialFunction(w.function_space))
@@ -209,7 +215,9 @@ class NewtonSolver:
         damping: list[float] = []
 
         def stop(converged: bool, reason: str) -> NewtonReport:
-            return NewtonReport(converged, len(damping), reason, tuple(norms), 0.0, tuple(damping))
+            where = "" if converged or self.locate is None else self.locate(self.b.array_r)
+            steps = tuple(damping)
+            return NewtonReport(converged, len(damping), reason, tuple(norms), 0.0, steps, largest_residual=where)
 
         if not np.isfinite(norms[0]):
             return stop(False, "the starting state has a non-finite residual")
