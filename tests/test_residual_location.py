@@ -45,7 +45,7 @@ def test_the_largest_entry_is_named_with_its_equation_and_node(cell, sub, compon
     node = W.mesh.comm.allgather((r, z))
     r, z = next(p for p in node if not np.isnan(p[0]))
     line = ResidualLocation(W)(residual)
-    expected = f"largest residual 5.00e+00, in the {equation} equation at (r, z) = ({r:.3f}, {z:.3f}) Rp (reference)"
+    expected = f"largest residual 5.00e+00 in the {equation} equation at reference (r, z) = ({r:.3f}, {z:.3f}) Rp"
     assert line == expected
 
 
@@ -80,9 +80,36 @@ def test_a_failed_solve_reports_where_and_a_converged_one_does_not():
     solution = failing.solve()
     assert not solution.completed
     failed = [r for r in failing.equilibrium.seating.stats.reports if not r.converged]
-    assert failed and all(" equation at (r, z) = (" in r.trace() for r in failed)
+    assert failed and all(" equation at reference (r, z) = (" in r.trace() for r in failed)
     assert all("Rp below the surface, " in r.largest_residual for r in failed)
     converged = Simulation(parse_scene(scene_dict(**QUICK)))
     assert converged.solve().completed
     reports = converged.equilibrium.loading.stats.reports
     assert reports and all(r.largest_residual == "" for r in reports if r.converged)
+
+
+def test_a_stopped_continuation_names_where_its_last_solve_failed(monkeypatch):
+    """Refused above 100 Pa with a located failure and length control giving up: the one-line
+    stop names the place."""
+    from test_length_control import _run
+
+    from aspiration.solver import continuation, length_control
+    from aspiration.solver.driver import RunFailed
+    from aspiration.solver.newton import NewtonReport
+
+    run = _run()
+    continuation.continue_through(run, [100.0])
+    held, solve, knobs = run.scales.stress(100.0), run.eq.solve, run.problem.knobs
+    place = "largest residual 1.00e+00 in the pressure equation at reference (r, z) = (1.000, 0.000) Rp"
+
+    def refuse_above_100_Pa(solver=None, *, seating=False, border=None):
+        if border is None and not seating and float(knobs.suction.value) > held * (1 + 1e-12):
+            return False, [NewtonReport(False, 30, "refused by the test", (1.0,), 0.0, largest_residual=place)]
+        return solve(solver, seating=seating, border=border)
+
+    monkeypatch.setattr(run.eq, "solve", refuse_above_100_Pa)
+    monkeypatch.setattr(continuation, "follow_length", lambda run, target: length_control.LengthOutcome(False, ""))
+    with pytest.raises(
+        RunFailed, match=r"\(last Newton: refused by the test; largest residual 1.00e\+00 in the pressure"
+    ):
+        continuation.continue_through(run, [150.0])

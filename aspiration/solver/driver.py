@@ -148,7 +148,7 @@ class AspirationRun:
         except StepTooSmall as exc:
             raise RunFailed(
                 f"continuation stopped at {where} (L/Rp = {self.states[-1].length:.4g}) on the way to {goal}: "
-                f"{exc} (last Newton: {reports[-1].reason}){self.crush_clause()}"
+                f"{exc} (last Newton: {_reason_and_place(reports[-1])}){self.crush_clause()}"
             ) from None
         log.debug("step from %s failed (%s): cut to %.3g", where, reports[-1].reason, controller.increment)
 
@@ -238,3 +238,8 @@ class AspirationRun:
         if self.problem.geometry.mesh.comm.allreduce(stop_requested(), op=MPI.LOR):
             raise StopRequested
         return state
+
+
+def _reason_and_place(report: NewtonReport) -> str:
+    """Why a solve failed and, where the residual says, where (ResidualLocation)."""
+    return report.reason + (f"; {report.largest_residual}" if report.largest_residual else "")

@@ -50,8 +50,8 @@ class ResidualLocation:
                 if size[dofs[k]] > best[0]:
                     best = (float(size[dofs[k]]), name, (float(positions[k, 0]), float(positions[k, 1])))
         value, name, (r, z) = max(self.comm.allgather(best), key=lambda entry: entry[0])
-        line = f"largest residual {value:.2e}, in the {name} equation at (r, z) = ({r:.3f}, {z:.3f}) Rp (reference"
-        return line + ("" if self.placement is None else f"; {self._on_the_cell(r, z)}") + ")"
+        line = f"largest residual {value:.2e} in the {name} equation at reference (r, z) = ({r:.3f}, {z:.3f}) Rp"
+        return line + ("" if self.placement is None else f", {self._on_the_cell(r, z)}")
 
     def _on_the_cell(self, r: float, z: float) -> str:
         """Depth below the reference sphere's surface and arc from the touch point (negative: toward the tip)."""
