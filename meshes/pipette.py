@@ -114,9 +114,10 @@ class PipetteWall:
             return float(np.hypot(rounding[:, 0], rounding[:, 1] - zc).min()) - cell_radius
 
         lo, hi = -(cell_radius + 2.0), self.mouth.centre[1]
-        for _ in range(200):  # bisection: the clearance falls as the centre rises toward the mouth
-            mid = 0.5 * (lo + hi)
+        mid = 0.5 * (lo + hi)
+        while lo < mid < hi:  # bisection to adjacent floats: the clearance falls as the centre rises
             lo, hi = (mid, hi) if clearance(mid) > 0 else (lo, mid)
+            mid = 0.5 * (lo + hi)
         zc = 0.5 * (lo + hi)
         nearest = rounding[np.argmin(np.hypot(rounding[:, 0], rounding[:, 1] - zc))]
         scale = cell_radius / math.hypot(nearest[0], nearest[1] - zc)
