@@ -1,4 +1,5 @@
-"""Is a stop the mesh's or the model's? A stopped equilibrium run is repeated on finer meshes.
+"""Is a stop the mesh's or the model's? A stopped equilibrium run is repeated on finer meshes,
+and a run whose contact outgrew its fine mouth band on a wider band.
 
 A continuation that stops has either met a limit of the model (the small cell drawn in, (S4)'s
 volumetric energy letting the lip crush the surface) or a limit of its mesh (the elements under
@@ -13,7 +14,9 @@ enough brings material from beyond the band onto the lip, and a stop there is th
 by construction. So where the material on the glass at the highest suction reached
 (`State.contact_reach`) came from within `BAND_EDGE_OVER_RP` of the band's end, the run is
 repeated first on the same sizes with the band widened past it, and only runs whose contact
-stayed inside their band are compared. Where every level stops, the highest suctions reached
+stayed inside their band are compared. A run that completed so is repeated the same way: its L
+carries the coarse mesh's error from where the contact reached the band's end (0.5% at 700 Pa for
+E 260 Pa, nu 0.45, Dc/Dp 3), and the wider band's run is the result. Where every level stops, the highest suctions reached
 are compared (`converges`): if they agree, the stop is reported as the model's, else as the
 mesh's. Each stopped attempt's files are kept under attempts/ in the output. The API's `solve`
 does not repeat anything: it solves the scene on the mesh it describes.
@@ -77,13 +80,10 @@ class Attempt:
 
     @property
     def outgrew_band(self) -> bool:
-        """A stop with the coarse mesh beyond the band on the lip: nothing about the model."""
+        """The coarse mesh beyond the band came onto the lip: a stop there says nothing about the
+        model, and a completed run's L carries the coarse mesh's error from there on."""
         reached_glass = self.reached_Pa > 0
-        return (
-            self.status == "failed"
-            and reached_glass
-            and self.contact_reach_over_Rp > self.band_over_Rp - BAND_EDGE_OVER_RP
-        )
+        return reached_glass and self.contact_reach_over_Rp > self.band_over_Rp - BAND_EDGE_OVER_RP
 
     def label(self, first_band: float) -> str:
         """For the verdict: the band only where the check widened it from first_band."""
@@ -116,11 +116,12 @@ class MeshCheck:
         return cls(scene.solver.refine_on_stop, largest_band=cell_placement(scene).largest_band)
 
     def record(self, attempt: Attempt) -> str:
-        """Keep an attempt that stopped, or that completed after a stop. Once the check is over (a
-        level completed, or the last one stopped) returns the verdict, else ""."""
-        if attempt.status == "completed" and not self.attempts:
+        """Keep an attempt that stopped, that outgrew its band, or that completed after either.
+        Once the check is over (a run completed inside its band, the widenings or the levels ran
+        out) returns the verdict, else ""."""
+        if attempt.status == "completed" and not attempt.outgrew_band and not self.attempts:
             self.done = True
-            return ""  # nothing stopped: nothing to check
+            return ""  # nothing stopped and the band held the contact: nothing to check
         self.attempts.append(attempt)
         widenings = sum(a.outgrew_band for a in self.attempts)
         if attempt.outgrew_band:
@@ -145,6 +146,8 @@ def verdict(attempts: list[Attempt]) -> str:
     first = attempts[0].band_over_Rp
     stops = ", ".join(a.label(first) for a in attempts)
     last = attempts[-1]
+    if attempts[0].status == "completed" and last.status == "completed":
+        return _widened(attempts[0], last)
     if last.status == "completed":
         return f"the mesh's stop: on a wider or finer mesh the run went on ({stops}, completed)"
     if all(a.reached_Pa <= 0 for a in attempts):
@@ -166,6 +169,17 @@ def verdict(attempts: list[Attempt]) -> str:
     if converges([a.reached_Pa for a in compared]):
         return f"the stop converges with the mesh ({stops}), so it is the model's, not the mesh's"
     return f"the stop moves with the mesh ({stops}): it is the mesh's, not shown to be the model's"
+
+
+def _widened(first: Attempt, last: Attempt) -> str:
+    """A run that completed with the coarse mesh on the lip, repeated on a wider band."""
+    still = ", where it still reaches the band's end" if last.outgrew_band else ""
+    return (
+        f"repeated on a mouth band widened to {last.band_over_Rp:g} Rp{still}: on the {first.band_over_Rp:g} Rp "
+        f"band the material on the glass came from {first.contact_reach_over_Rp:.2f} Rp beyond the touch "
+        f"point, within {BAND_EDGE_OVER_RP:g} Rp of its end (L/Rp at the end {first.length_over_Rp:.4f} there, "
+        f"{last.length_over_Rp:.4f} here)"
+    )
 
 
 def converges(reached: list[float]) -> bool:

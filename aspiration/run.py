@@ -154,19 +154,20 @@ def run_scene(
 
 
 def _check_stops(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | None, tally: WarningTally) -> RunResult:
-    """The run, and where it stops, the same run on finer meshes (aspiration.mesh_check) until one
-    completes or the levels run out; the last attempt's files are the run's."""
+    """The run, and where it stops or its contact outgrows the mouth band, the same run on a wider
+    band or finer meshes (aspiration.mesh_check) until one completes inside its band or the check
+    runs out; the last attempt's files are the run's."""
     check = mesh_check.MeshCheck.of(scene)
     attempt_scene = scene
     while True:
         result = _solve_and_write(attempt_scene, out, comm, jit_options, tally, check)
-        if check is None or result.status != "failed" or result.capped or check.done:
+        if check is None or result.status not in ("completed", "failed") or result.capped or check.done:
             return result
         attempt_scene = check.next_scene(scene)
         outgrew = check.attempts[-1].outgrew_band
         log.info(
             "%s; repeating the run with mouth %.3g Rp and a mouth band of %.3g Rp: %s",
-            result.message.split(";")[0],
+            result.message.split(";")[0] or result.status,
             attempt_scene.mesh.mouth_size_over_Rp,
             attempt_scene.mesh.mouth_band_over_Rp,
             "its contact had reached the end of the band" if outgrew else "to tell the mesh's stop from the model's",

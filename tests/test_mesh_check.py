@@ -81,6 +81,31 @@ def test_a_stop_with_contact_from_beyond_the_band_is_repeated_on_the_same_sizes_
     assert "481.9 Pa at mouth 0.07 Rp, 605.0 Pa at mouth 0.07 Rp (band 2.5 Rp)" in said
 
 
+def test_a_completed_run_whose_contact_reached_the_end_of_its_band_is_repeated_on_a_wider_band():
+    """E 260 Pa, nu 0.45, Dc/Dp 3 completes on the 1 Rp band with contact from 1.15 Rp: its L
+    carries the coarse mesh's error, so the wider band's run is the result."""
+    scene = parse_scene(scene_dict())
+    check = MeshCheck(levels=2)
+    assert check.record(Attempt(0, 0.07, 1.0, "completed", 700.0, 3.318, 1.15)) == "" and not check.done
+    wider = check.next_scene(scene).mesh
+    assert (check.level, wider.mouth_size_over_Rp, wider.mouth_band_over_Rp) == (0, scene.mesh.mouth_size_over_Rp, 2.5)
+    said = check.record(Attempt(0, 0.07, 2.5, "completed", 700.0, 3.302, 1.13))
+    assert check.done and "repeated on a mouth band widened to 2.5 Rp:" in said
+    assert "from 1.15 Rp beyond the touch point" in said and "3.3180 there, 3.3020 here" in said
+    assert "still" not in said
+
+
+def test_a_completed_run_inside_its_band_is_not_repeated():
+    check = MeshCheck(levels=2)
+    assert check.record(Attempt(0, 0.07, 1.0, "completed", 500.0, 1.46, 0.71)) == ""
+    assert check.done and check.attempts == []
+
+
+def test_a_completed_run_on_the_widest_band_the_cell_allows_is_kept_with_its_warning():
+    check = MeshCheck(levels=2, largest_band=1.0)
+    assert check.record(Attempt(0, 0.07, 1.0, "completed", 700.0, 3.3, 0.9)) == "" and check.done
+
+
 def test_contact_that_outgrows_every_widened_band_is_not_shown_to_be_the_models():
     check = MeshCheck(levels=2)
     said = ""
@@ -134,6 +159,22 @@ def test_a_run_that_stops_on_every_level_keeps_each_attempt_and_says_what_refini
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert [a["mouth_size_over_Rp"] for a in summary["mesh_check"]] == pytest.approx([0.1, 0.1 / 2**0.5])
     assert (tmp_path / "attempts" / "mouth-0.1Rp" / "summary.json").exists()
+
+
+def test_a_run_whose_contact_reaches_the_end_of_a_narrow_band_is_repeated_and_keeps_the_first(tmp_path):
+    """At 60 Pa the material on the glass comes from 0.13 Rp beyond the touch point: past a
+    0.3 Rp band's last 0.25 Rp. The repeat's band reaches 1 Rp past it (1.5 Rp)."""
+    scene = parse_scene(scene_dict(**QUICK, mesh__mouth_band_over_Rp=0.3))
+    result = run_scene(scene, tmp_path)
+    assert result.status == "completed" and result.scene.mesh.mouth_band_over_Rp == 1.5
+    assert result.message.startswith("repeated on a mouth band widened to 1.5 Rp: on the 0.3 Rp band")
+    first, last = result.mesh_check
+    assert first.outgrew_band and not last.outgrew_band
+    assert last.length_over_Rp == pytest.approx(first.length_over_Rp, rel=2e-3)  # the same sizes
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["inputs"]["mesh"]["mouth_band_over_Rp"] == 1.5
+    kept = json.loads((tmp_path / "attempts" / "mouth-0.1Rp" / "summary.json").read_text())
+    assert kept["status"] == "completed" and kept["inputs"]["mesh"]["mouth_band_over_Rp"] == 0.3
 
 
 def test_a_run_capped_by_max_states_is_not_repeated(tmp_path):

@@ -126,9 +126,14 @@ def test_a_stop_blames_the_volumetric_energy_only_where_it_is_soft(nu, volumetri
 
 
 def test_contact_from_beyond_the_mouth_band_is_warned_once(tmp_path):
-    """A band too narrow for the aspiration: the coarse mesh beyond it reaches the lip."""
+    """A band too narrow for the aspiration: the coarse mesh beyond it reaches the lip. The run
+    says so once, and is repeated on a band that holds the contact (tests/test_mesh_check.py),
+    which does not warn."""
     scene = write_scene(tmp_path / "scene.yaml", **QUICK, mesh__mouth_band_over_Rp=0.3)
     assert main(["-q", "run", str(scene), "--out", str(tmp_path / "out")]) == EXIT_OK
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    [warning] = [w for w in summary["warnings"] if "fine mouth band" in w["message"]]
+    first = json.loads((tmp_path / "out" / "attempts" / "mouth-0.1Rp" / "summary.json").read_text())
+    [warning] = [w for w in first["warnings"] if "fine mouth band" in w["message"]]
     assert "mesh.mouth_band_over_Rp = 0.3" in warning["message"] and warning["count"] == 1
+    assert "aspirate run repeats the run on a wider one" in warning["message"]
+    final = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert not [w for w in final["warnings"] if "fine mouth band" in w["message"]]
