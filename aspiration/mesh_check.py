@@ -15,11 +15,12 @@ by construction. So where the material on the glass at the highest suction reach
 (`State.contact_reach`) came from within `BAND_EDGE_OVER_RP` of the band's end, the run is
 repeated first on the same sizes with the band widened past it, and only runs whose contact
 stayed inside their band are compared. A run that completed so is repeated the same way: its L
-carries the coarse mesh's error from where the contact reached the band's end (0.5% at 700 Pa for
-E 260 Pa, nu 0.45, Dc/Dp 3), and the wider band's run is the result. Where every level stops, the highest suctions reached
-are compared (`converges`): if they agree, the stop is reported as the model's, else as the
-mesh's. Each stopped attempt's files are kept under attempts/ in the output. The API's `solve`
-does not repeat anything: it solves the scene on the mesh it describes.
+carries the coarse mesh's error from where the contact reached the band's end (up to 2.1% at
+700 Pa on the envelope of docs/robustness.md), and the wider band's run is the result. Where every
+level stops, the highest suctions reached are compared (`converges`): if they agree, the stop is
+reported as the model's, else as the mesh's. Each earlier attempt's files are kept under
+attempts/ in the output. The API's `solve` does not repeat anything: it solves the scene on the
+mesh it describes.
 """
 
 from __future__ import annotations
@@ -147,7 +148,7 @@ def verdict(attempts: list[Attempt]) -> str:
     stops = ", ".join(a.label(first) for a in attempts)
     last = attempts[-1]
     if attempts[0].status == "completed" and last.status == "completed":
-        return _widened(attempts[0], last)
+        return _widened(attempts[0], last, stops)
     if last.status == "completed":
         return f"the mesh's stop: on a wider or finer mesh the run went on ({stops}, completed)"
     if all(a.reached_Pa <= 0 for a in attempts):
@@ -171,14 +172,14 @@ def verdict(attempts: list[Attempt]) -> str:
     return f"the stop moves with the mesh ({stops}): it is the mesh's, not shown to be the model's"
 
 
-def _widened(first: Attempt, last: Attempt) -> str:
+def _widened(first: Attempt, last: Attempt, stops: str) -> str:
     """A run that completed with the coarse mesh on the lip, repeated on a wider band."""
-    still = ", where it still reaches the band's end" if last.outgrew_band else ""
+    still = f", where it still reaches the end of the {last.band_over_Rp:g} Rp band" if last.outgrew_band else ""
     return (
-        f"repeated on a mouth band widened to {last.band_over_Rp:g} Rp{still}: on the {first.band_over_Rp:g} Rp "
-        f"band the material on the glass came from {first.contact_reach_over_Rp:.2f} Rp beyond the touch "
-        f"point, within {BAND_EDGE_OVER_RP:g} Rp of its end (L/Rp at the end {first.length_over_Rp:.4f} there, "
-        f"{last.length_over_Rp:.4f} here)"
+        f"repeated on a wider mouth band: on the {first.band_over_Rp:g} Rp band the material on the glass came "
+        f"from {first.contact_reach_over_Rp:.2f} Rp beyond the touch point, within {BAND_EDGE_OVER_RP:g} Rp of "
+        f"its end ({stops}, completed{still}; L/Rp at the end {first.length_over_Rp:.4f} on the first mesh, "
+        f"{last.length_over_Rp:.4f} on the last)"
     )
 
 

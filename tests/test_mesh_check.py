@@ -90,9 +90,23 @@ def test_a_completed_run_whose_contact_reached_the_end_of_its_band_is_repeated_o
     wider = check.next_scene(scene).mesh
     assert (check.level, wider.mouth_size_over_Rp, wider.mouth_band_over_Rp) == (0, scene.mesh.mouth_size_over_Rp, 2.5)
     said = check.record(Attempt(0, 0.07, 2.5, "completed", 700.0, 3.302, 1.13))
-    assert check.done and "repeated on a mouth band widened to 2.5 Rp:" in said
-    assert "from 1.15 Rp beyond the touch point" in said and "3.3180 there, 3.3020 here" in said
-    assert "still" not in said
+    assert check.done and said.startswith("repeated on a wider mouth band: on the 1 Rp band")
+    assert "from 1.15 Rp beyond the touch point" in said and "700.0 Pa at mouth 0.07 Rp (band 2.5 Rp)" in said
+    assert "3.3180 on the first mesh, 3.3020 on the last" in said and "still" not in said
+
+
+def test_a_completed_run_whose_wider_band_stops_is_refined_on_that_band_and_says_so():
+    """The large aspiration at nu 0.5: complete on the 1 Rp band past its end, stopped on 2.5 Rp at
+    the same sizes, complete on 2.5 Rp refined once."""
+    scene = parse_scene(scene_dict())
+    check = MeshCheck(levels=2)
+    check.record(Attempt(0, 0.07, 1.0, "completed", 1296.0, 2.6104, 1.01))
+    check.next_scene(scene)
+    assert check.record(Attempt(0, 0.07, 2.5, "failed", 1280.4, 2.5415, 0.99)) == ""
+    assert check.next_scene(scene).mesh.mouth_band_over_Rp == 2.5 and check.level == 1
+    said = check.record(Attempt(1, 0.0495, 2.5, "completed", 1296.0, 2.6274, 1.03))
+    assert check.done and "1280.4 Pa at mouth 0.07 Rp (band 2.5 Rp), 1296.0 Pa at mouth 0.0495 Rp" in said
+    assert "2.6104 on the first mesh, 2.6274 on the last" in said
 
 
 def test_a_completed_run_inside_its_band_is_not_repeated():
@@ -167,7 +181,8 @@ def test_a_run_whose_contact_reaches_the_end_of_a_narrow_band_is_repeated_and_ke
     scene = parse_scene(scene_dict(**QUICK, mesh__mouth_band_over_Rp=0.3))
     result = run_scene(scene, tmp_path)
     assert result.status == "completed" and result.scene.mesh.mouth_band_over_Rp == 1.5
-    assert result.message.startswith("repeated on a mouth band widened to 1.5 Rp: on the 0.3 Rp band")
+    assert result.message.startswith("repeated on a wider mouth band: on the 0.3 Rp band")
+    assert "(band 1.5 Rp), completed;" in result.message
     first, last = result.mesh_check
     assert first.outgrew_band and not last.outgrew_band
     assert last.length_over_Rp == pytest.approx(first.length_over_Rp, rel=2e-3)  # the same sizes

@@ -187,7 +187,8 @@ class AspirationRun:
                 "past band",
                 "the material on the glass comes from %.2f Rp beyond the touch point, the end of the fine mouth "
                 "band (mesh.mouth_band_over_Rp = %g; the CSV's contact_reach_over_Rp has it per state): L from "
-                "here on carries the coarser mesh's error; widen the band (aspirate run repeats the run on a wider one)",
+                "here on carries the coarser mesh's error; widen the band (aspirate run repeats the run on a "
+                "wider one)",
                 state,
                 state.contact_reach,
                 band,
