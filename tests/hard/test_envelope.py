@@ -19,6 +19,7 @@ from test_hard_cases import MAX_PENETRATION, check_clean_stop
 from aspiration.api import solve
 from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
+from aspiration.solver.quantities import BAND_EDGE_OVER_RP
 
 PRESSURES_PA = [140.0, 280.0, 420.0, 560.0, 700.0]
 SCENES = list(itertools.product((260.0, 480.0, 700.0), (0.3, 0.4, 0.45, 0.49, 0.5), (10.0, 15.0, 20.0)))
@@ -74,6 +75,9 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
     assert len(requested) == 1 + len(PRESSURES_PA)
     assert np.all(np.diff(requested) > 0), requested
     assert max(s.penetration for s in result.states) <= MAX_PENETRATION
+    # the result's contact stayed on the fine mesh: a run past its band was repeated on a wider one
+    band = result.scene.mesh.mouth_band_over_Rp
+    assert max(s.contact_reach for s in result.states) <= band - BAND_EDGE_OVER_RP, result.message
 
 
 @pytest.mark.hard
