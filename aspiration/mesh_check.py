@@ -11,7 +11,7 @@ times, and keeps the first run that completes.
 The fine mesh covers the mouth band (`mesh.mouth_band_over_Rp` of the surface beyond the point
 that first touched the lip); beyond it the elements grow to the bulk's. A cell aspirated far
 enough brings material from beyond the band onto the lip, and a stop there is the coarse mesh's
-by construction. So where the material on the glass at the highest suction reached
+by construction. So where the material on the glass at any state of the run
 (`State.contact_reach`) came from within `BAND_EDGE_OVER_RP` of the band's end, the run is
 repeated first on the same sizes with the band widened past it, and only runs whose contact
 stayed inside their band are compared. A run that completed so is repeated the same way: its L

@@ -7,6 +7,7 @@ on the axis and touches the rounded mouth edge.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -57,6 +58,7 @@ class CellPlacement:
         return (0.0, self.centre_z + self.cell_radius)
 
 
+@functools.lru_cache(maxsize=64)  # the mesh check and each attempt of a run place the same cell
 def place_cell(cell_radius: float, wall: PipetteWall) -> CellPlacement:
     """Centre the sphere on the axis so that it rests on the mouth edge of the wall."""
     centre_z, touch = wall.touch(cell_radius)
