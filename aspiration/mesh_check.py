@@ -20,7 +20,8 @@ carries the coarse mesh's error from where the contact reached the band's end (u
 level stops, the highest suctions reached are compared (`converges`): if they agree, the stop is
 reported as the model's, else as the mesh's. Each earlier attempt's files are kept under
 attempts/ in the output. The API's `solve` does not repeat anything: it solves the scene on the
-mesh it describes.
+mesh it describes. A fit (aspiration.studies.fit) widens its band by the same rule, judged on
+the states its data need.
 """
 
 from __future__ import annotations
@@ -83,8 +84,7 @@ class Attempt:
     def outgrew_band(self) -> bool:
         """The coarse mesh beyond the band came onto the lip: a stop there says nothing about the
         model, and a completed run's L carries the coarse mesh's error from there on."""
-        reached_glass = self.reached_Pa > 0
-        return reached_glass and self.contact_reach_over_Rp > self.band_over_Rp - BAND_EDGE_OVER_RP
+        return self.reached_Pa > 0 and outgrew(self.contact_reach_over_Rp, self.band_over_Rp)
 
     def label(self, first_band: float) -> str:
         """For the verdict: the band only where the check widened it from first_band."""
@@ -138,8 +138,19 @@ class MeshCheck:
         if not last.outgrew_band:
             self.level = last.level + 1
             return refined(scene, self.level, last.band_over_Rp)
-        ahead = max(math.ceil(2 * (last.contact_reach_over_Rp + BAND_AHEAD_OVER_RP)) / 2, last.band_over_Rp + 0.5)
-        return refined(scene, last.level, min(ahead, self.largest_band))
+        return refined(scene, last.level, wider_band(last.contact_reach_over_Rp, last.band_over_Rp, self.largest_band))
+
+
+def outgrew(contact_reach_over_Rp: float, band_over_Rp: float) -> bool:
+    """The material on the glass came from within BAND_EDGE_OVER_RP of the fine band's end."""
+    return contact_reach_over_Rp > band_over_Rp - BAND_EDGE_OVER_RP
+
+
+def wider_band(contact_reach_over_Rp: float, band_over_Rp: float, largest_band: float) -> float:
+    """The band for a repeat: BAND_AHEAD_OVER_RP past the reach, rounded up to 0.5 Rp, at least
+    0.5 Rp wider than before, and no wider than the cell's surface allows."""
+    ahead = max(math.ceil(2 * (contact_reach_over_Rp + BAND_AHEAD_OVER_RP)) / 2, band_over_Rp + 0.5)
+    return min(ahead, largest_band)
 
 
 def verdict(attempts: list[Attempt]) -> str:

@@ -254,6 +254,66 @@ def test_elastic_fit_recovers_E_within_1_percent(tmp_path, elastic_truth):
     assert (tmp_path / "out" / "fit.png").stat().st_size > 10_000
 
 
+def test_a_fit_whose_contact_outgrows_its_mouth_band_solves_on_a_wider_one(tmp_path, elastic_truth):
+    """By aspirate run's rule (aspiration.mesh_check), judged on the states the data need: on a
+    0.5 Rp band the contact at L/Rp 0.34 already comes from 0.26 Rp beyond the touch point,
+    within 0.25 Rp of the band's end. Data up to L/Rp 0.2 need none of that; data up to 0.58 move
+    every solve of the fit to a 1.5 Rp band, where E is recovered as on the default band."""
+    narrow = elastic_dict(480.0)
+    narrow["mesh"]["mouth_band_over_Rp"] = 0.5
+    scene = parse_scene(narrow)
+    short = fit.Solves(scene, MPI.COMM_SELF, needed_length=0.2)
+    short.states(scene)
+    assert (short.count, short.bands) == (1, [0.5])
+
+    section = {"data": "data.csv", "parameters": {"youngs_modulus_Pa": {"initial": 300.0, "bounds": [100.0, 3000.0]}}}
+    data = elastic_dict(300.0, section)
+    data["mesh"]["mouth_band_over_Rp"] = 0.5
+    measured = noisy(elastic_truth * RP_UM, seed=1)
+    args = write_case(tmp_path, data, "pressure_Pa,length_um", np.array(ELASTIC_PRESSURES), measured)
+    assert fit_cli.main(args) == EXIT_OK
+    result = json.loads((tmp_path / "out" / "fit.json").read_text())
+    assert result["mesh"]["mouth_band_over_Rp"] == 1.5
+    assert result["cost"]["solves"] == 3  # the continuation twice, then the check on the wider band
+    assert result["parameters"]["youngs_modulus_Pa"]["value"] == pytest.approx(ELASTIC_TRUE_E, rel=0.01)
+    assert result["check"]["max_error_um"] < 1e-3 * RP_UM
+
+
+def test_a_fit_whose_band_widened_after_its_first_solve_repeats_itself_on_the_wider_band(monkeypatch):
+    """A creep fit's later solve (a softer E) can outgrow the band its first ones held. Those came
+    from the narrower mesh, so the fit repeats, every solve on the wider band; a widening in a
+    pass's first solve (repeated at once) needs no repeat. Solves and the pass stand in."""
+    from types import SimpleNamespace
+
+    from aspiration.studies.fit import fitting
+
+    class WideningSolves:
+        def __init__(self, scene, comm, needed_length):
+            self.band_over_Rp, self.bands, self.count, self.seconds = 1.0, [], 0, 0.0
+
+        def states(self):  # the second solve of the first pass outgrows the 1 Rp band
+            self.count += 1
+            if self.count == 2:
+                self.band_over_Rp = 2.5
+            self.bands.append(self.band_over_Rp)
+
+    passes = []
+
+    def one_pass(scene, data, solves, *args):
+        solves.states()
+        solves.states()
+        passes.append(list(solves.bands))
+        return SimpleNamespace(), None, {}, 1
+
+    monkeypatch.setattr(fitting, "Solves", WideningSolves)
+    monkeypatch.setattr(fitting, "_fit_creep", one_pass)
+    scene = parse_scene(creep_dict(CREEP_TRUE, {"data": "d.csv", "parameters": CREEP_FIT}))
+    data = fit.Measured("creep", CREEP_TIMES, np.ones_like(CREEP_TIMES), "synthetic")
+    result = fitting._fit(scene, data, MPI.COMM_SELF)
+    assert passes == [[1.0, 2.5], [1.0, 2.5, 2.5, 2.5]]
+    assert (result.mouth_band_over_Rp, result.solves) == (2.5, 4)
+
+
 # -- (b) viscoelastic: one solve per (E, beta) gives every lambda -----------------------------
 def test_time_rescaling_holds_within_5e_4_Rp_after_the_ramp():
     """f solved with the ramp r/lambda_a = 0.1 (lambda_a = 5 s) gives L for lambda = 2.5 s and

@@ -41,7 +41,7 @@ def _fit_result(E: float, converged: bool = True, lowest_E: float | None = None)
         "`xtol` termination condition is satisfied." if converged else "too many evaluations",
     )
     model = SimpleNamespace(lowest_E=lowest_E, s_range=(2e-3, 1.42)) if lowest_E else SimpleNamespace()
-    return fit.FitResult(scene, None, outcome, model, {}, 1, 2, 1.0, 1.0)
+    return fit.FitResult(scene, None, outcome, model, {}, 1, 2, 1.0, 1.0, 1.0)
 
 
 def test_a_fit_at_the_end_of_the_models_range_is_not_called_converged():

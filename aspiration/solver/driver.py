@@ -171,7 +171,9 @@ class AspirationRun:
         more than the preset's mesh error. Elements inside out at a node (J <= 0 between the Gauss
         points) are the mesh, not the material; material from beyond the fine mouth band on the
         glass has coarser elements on the lip (the mesh check widens the band of a run that stops
-        there)."""
+        there). Not past the length the caller reads (Equilibrium.used_length)."""
+        if state.length > self.eq.used_length:
+            return
         band = self.scene.mesh.mouth_band_over_Rp
         if state.min_volume_ratio <= 0:
             self._warn_once(

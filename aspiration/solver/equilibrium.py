@@ -90,6 +90,7 @@ class Equilibrium:
         self.sealed = scene.solver.contact.sealed_over_suction
         self.band = float(problem.contact.smoothing.value)
         self.warned_penetration = False
+        self.used_length = math.inf  # L/Rp up to which the caller reads the states: the mesh warnings keep to them
 
     def solve(
         self, solver: NewtonSolver | None = None, *, seating: bool = False, border: Border | None = None

@@ -24,6 +24,9 @@ log = logging.getLogger("aspiration")
 # lambda, docs/fitting.md).
 RESCALING_TOLERANCE = (0.25, 3e-3)
 MAX_PASSES = 3  # least-squares passes, the anchor lambda moving to the fit after each
+# the states a fit's solves must resolve on the fine mouth band: up to the largest measured L and
+# this fraction beyond (the residuals of a fit are a few % of L; a solve past that is never read at the answer)
+NEEDED_MARGIN = 0.1
 
 
 # -- the fit ----------------------------------------------------------------------------------
@@ -37,6 +40,7 @@ class FitResult:
     passes: int
     solves: int
     solve_seconds: float
+    mouth_band_over_Rp: float  # of the mesh every solve of the fit ran on (Solves may widen it)
     wall_seconds: float
     warnings: list[dict] = field(default_factory=list)  # {message, count}: what the solves warned about
 
@@ -88,13 +92,25 @@ def _fit(scene: Scene, data: Measured, comm: MPI.Comm) -> FitResult:
     }
     initial = {n: p.initial for n, p in fitted.items()}
     target = data.length_um / scene.pipette.inner_radius_um
-    solves = Solves(scene, comm)
-    if data.kind == "equilibria":
-        outcome, model, check, passes = _fit_elastic(scene, data, solves, fitted, fixed, initial, target)
-    else:
-        outcome, model, check, passes = _fit_creep(scene, data, solves, fitted, fixed, initial, target)
+    solves = Solves(scene, comm, needed_length=(1 + NEEDED_MARGIN) * target.max())
+    fit_once = _fit_elastic if data.kind == "equilibria" else _fit_creep
+    while True:
+        first = len(solves.bands)
+        outcome, model, check, passes = fit_once(scene, data, solves, fitted, fixed, initial, target)
+        if len(set(solves.bands[first:])) == 1:
+            break
+        log.info("the fit repeats with every solve on the %g Rp mouth band", solves.band_over_Rp)
     return FitResult(
-        scene, data, outcome, model, check, passes, solves.count, solves.seconds, time.perf_counter() - start
+        scene,
+        data,
+        outcome,
+        model,
+        check,
+        passes,
+        solves.count,
+        solves.seconds,
+        solves.band_over_Rp,
+        time.perf_counter() - start,
     )
 
 

@@ -24,23 +24,69 @@ SATURATION = 50.0  # solves run to 50 (1 + beta) lambda, then flat (on the examp
 # -- finite-element solves --------------------------------------------------------------------
 class Solves:
     """Solves of scene variants on one mesh (the fit changes the material and loading only),
-    counted and timed. Nothing is written: the states come back in memory."""
+    counted and timed. Nothing is written: the states come back in memory.
 
-    def __init__(self, scene: Scene, comm: MPI.Comm):
+    A solve whose contact, at a state the data need (L/Rp up to needed_length), came from the
+    end of the fine mouth band is repeated on a wider band, by `aspirate run`'s rule
+    (aspiration.mesh_check): the coarse mesh beyond the band would be on the lip, up to 2% in L
+    (docs/robustness.md). Later solves keep the wider band; a fit whose solves came from more
+    than one band repeats itself on the last (aspiration.studies.fit.fitting)."""
+
+    def __init__(self, scene: Scene, comm: MPI.Comm, needed_length: float = math.inf):
+        from aspiration.model.geometry import cell_placement
+
+        self.scene, self.comm, self.needed_length = scene, comm, needed_length
+        self.largest_band = cell_placement(scene).largest_band
+        self.geometry = self._build()
+        self.count, self.seconds, self.widenings = 0, 0.0, 0
+        self.bands: list[float] = []  # the band of each solve's states handed back
+        self.stop_reason: str | None = None  # why the last solve stopped before its loading ended
+
+    def _build(self):
         from aspiration.model.geometry import build_geometry
 
-        self.geometry = build_geometry(scene, comm)
-        self.count, self.seconds = 0, 0.0
-        self.stop_reason: str | None = None  # why the last solve stopped before its loading ended
+        return build_geometry(self.scene, self.comm)
+
+    @property
+    def band_over_Rp(self) -> float:
+        return self.scene.mesh.mouth_band_over_Rp
 
     def states(self, scene: Scene, stop_length: float = math.inf) -> tuple[list, bool]:
         """The converged states, and whether the loading was completed. A solve stops early when
         it fails or when L passes stop_length (beyond it the data have no use for the curve)."""
+        while True:
+            states, completed = self._solve(scene.model_copy(update={"mesh": self.scene.mesh}), stop_length)
+            if not self._widen(states):
+                self.bands.append(self.band_over_Rp)
+                return states, completed
+
+    def _widen(self, states: list) -> bool:
+        """Move to a wider band if the states the data need had the band's end on the glass."""
+        from aspiration.mesh_check import MAX_WIDENINGS, outgrew, refined, wider_band
+
+        reach = max((s.contact_reach for s in states if s.length <= self.needed_length), default=0.0)
+        band = self.band_over_Rp
+        if not outgrew(reach, band) or band >= self.largest_band or self.widenings == MAX_WIDENINGS:
+            return False
+        wider = wider_band(reach, band, self.largest_band)
+        log.info(
+            "the material on the glass came from %.2f Rp beyond the touch point, the end of the %g Rp mouth band: "
+            "the fit solves on a %g Rp band from here on",
+            reach,
+            band,
+            wider,
+        )
+        self.scene, self.widenings = refined(self.scene, 0, wider), self.widenings + 1
+        self.geometry = self._build()
+        return True
+
+    def _solve(self, scene: Scene, stop_length: float) -> tuple[list, bool]:
         from aspiration.api import Simulation, StopSolve
 
         start = time.perf_counter()
         simulation = Simulation(scene, geometry=self.geometry)
         simulation.equilibrium.warned_penetration = self.count > 0  # the penetration warning once per fit
+        simulation.equilibrium.used_length = self.needed_length
 
         def on_state(state):
             if state.length > stop_length:

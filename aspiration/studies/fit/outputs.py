@@ -52,6 +52,7 @@ def summary(result: FitResult, classic: dict) -> dict:
         },
         "classic": classic,
         "check": result.check,
+        "mesh": {"mouth_band_over_Rp": result.mouth_band_over_Rp},
         "warnings": result.warnings,
         "cost": {
             "passes": result.passes,
