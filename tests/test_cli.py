@@ -4,14 +4,16 @@ argument, and main(argv) returning the exit code."""
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib.metadata
+import sys
 import tomllib
 
 import pytest
 from conftest import EXAMPLES, ROOT
 
 import aspiration
-from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, _parser, main
+from aspiration.cli import EXIT_BAD_INPUT, EXIT_OK, _parser, entry, main
 
 pytestmark = pytest.mark.fast
 
@@ -83,3 +85,14 @@ def test_main_returns_the_exit_code_for_usage_errors_and_help(capsys):
     assert main(["frobnicate"]) == EXIT_BAD_INPUT
     assert main(["run", "--help"]) == EXIT_OK
     assert "the scene, a YAML file" in capsys.readouterr().out
+
+
+def test_the_console_script_exits_with_mains_code_after_freezing_the_heap(monkeypatch, capsys):
+    """Frozen, the interpreter's teardown skips its full collections (aspiration.cli.entry)."""
+    frozen = []
+    monkeypatch.setattr(sys, "argv", ["aspirate", "--version"])
+    monkeypatch.setattr(gc, "freeze", lambda: frozen.append(True))
+    with pytest.raises(SystemExit) as stopped:
+        entry()
+    assert stopped.value.code == EXIT_OK and frozen == [True]
+    assert capsys.readouterr().out.startswith("aspirate ")

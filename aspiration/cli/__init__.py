@@ -8,6 +8,7 @@ so far are on disk). Under mpirun, an uncaught error on one rank aborts every ra
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import logging
 import sys
@@ -82,7 +83,12 @@ def entry() -> None:
     """The console script (and `python -m aspiration`): main() with every rank stopped when one
     raises, since under mpirun the others would wait in their next collective for ever."""
     abort_all_ranks_on_uncaught_exception()
-    sys.exit(main())
+    code = main()
+    # the interpreter's teardown would run full collections over the FEniCS object graph (0.15 s
+    # of the elastic example's 2 s); frozen, it skips them. Refcounted objects are still freed,
+    # and every output file is closed by now
+    gc.freeze()
+    sys.exit(code)
 
 
 def abort_all_ranks_on_uncaught_exception() -> None:

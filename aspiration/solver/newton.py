@@ -41,6 +41,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from aspiration.model.config import NewtonSettings
+from aspiration.solver.allocator import steady_allocator
 
 # PETSc log events around our own assembly (make bench reads them with PCSetUp and KSPSolve)
 RESIDUAL_EVENT, JACOBIAN_EVENT = PETSc.Log.Event("NewtonResidual"), PETSc.Log.Event("NewtonJacobian")
@@ -304,6 +305,7 @@ class NewtonSolver:
 
 
 def _lu_solver(A: PETSc.Mat, prefix: str, linear_solver: str) -> PETSc.KSP:
+    steady_allocator()
     ksp = PETSc.KSP().create(A.comm)
     ksp.setOptionsPrefix(prefix)
     ksp.setType("preonly")
