@@ -65,7 +65,7 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
             if outcome.limit:
                 raise RunFailed(
                     f"continuation stopped at {where} (L/Rp = {run.states[handed_over_at].length:.4g}) on the way "
-                    f"to {goal}{note}{run.crush_clause()}"
+                    f"to {goal}{note}{run.crush_clause()}{run.stability_clause()}"
                 )
             highest = max(state.suction for state in run.states[handed_over_at:])
             retry_above = highest * (1 + RETRY_GAIN)
@@ -74,4 +74,4 @@ def continue_to(run: AspirationRun, target: float, controller: StepController) -
         try:
             run.failed(controller, increment, where, goal, reports)
         except RunFailed as stop:
-            raise RunFailed(f"{stop}{note}") from None
+            raise RunFailed(f"{stop}{note}{run.stability_clause()}") from None

@@ -24,6 +24,7 @@ from aspiration.solver.newton import Border, NewtonReport
 from aspiration.solver.quantities import BAND_EDGE_OVER_RP
 from aspiration.solver.seating import SeatingFailed, seat
 from aspiration.solver.signals import StopOnSignals, request_stop, stop_requested
+from aspiration.solver.stability import TangentInertia
 from aspiration.solver.stepping import StepTooSmall
 
 log = logging.getLogger("aspiration")
@@ -151,6 +152,25 @@ class AspirationRun:
                 f"{exc} (last Newton: {_reason_and_place(reports[-1])}){self.crush_clause()}"
             ) from None
         log.debug("step from %s failed (%s): cut to %.3g", where, reports[-1].reason, controller.increment)
+
+    def stability_clause(self) -> str:
+        """Whether the last state is stable under the prescribed suction (aspiration.solver.stability):
+        a limit point or a bifurcation shows as an unstable mode of the tangent; whether it is the
+        model's or the mesh's, refinement tells (aspiration.mesh_check). Elastic scenes only."""
+        if self.problem.history is not None or not self.states:
+            return ""
+        pressure_dofs = self.problem.W.sub(1).collapse()[0].dofmap.index_map.size_global
+        modes = TangentInertia(self.eq.loading, pressure_dofs).unstable_modes()
+        at = f"at the last state (dp = {self.scales.to_Pa(self.states[-1].suction):.4g} Pa)"
+        if modes is None:
+            return f"; {at} the tangent is singular: on this mesh the state is at its stability limit"
+        if modes > 0:
+            return (
+                f"; {at} the tangent has {modes} unstable mode{'s' if modes > 1 else ''}: on this mesh the state is "
+                "past a limit point or a bifurcation, unstable under a prescribed suction (the model's if that stays "
+                "put as the mesh is refined)"
+            )
+        return f"; {at} the tangent is stable: on this mesh nothing has given way there"
 
     def crush_clause(self) -> str:
         """What a stop means when the lip has squeezed material nearly flat under (S4). Above

@@ -68,6 +68,8 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
         assert scene not in REACHES_700, result.message
         check_clean_stop(result, tmp_path)
         assert ("so it is the model's" in result.message) == (scene in MODEL_LIMITS), result.message
+        if scene in MODEL_LIMITS:  # past the peak suction the tangent has lost its stability
+            assert "the tangent has 1 unstable mode" in result.message, result.message
         E, nu, _ = scene
         assert result.mesh_check[-1].reached_Pa / E == pytest.approx(LIMIT_DP_OVER_E[nu], rel=0.01)
         return
