@@ -1,7 +1,7 @@
 # Fit E, beta and lambda of the viscoelastic cell (S6)-(S7), nu = 0.4, to the average chondrocyte's
 # creep curve of docs/model.md §1 ((S1) with k1 = 240 Pa, k2 = 160 Pa, tau = 33 s for a 362 Pa step; see the CSV).
-# The mesh and the time tolerance are coarser than examples/creep.yaml so that the fit (about 20
-# solves) takes well under two minutes; docs/fitting.md has what that costs in accuracy.
+# The time tolerance is coarser than examples/creep.yaml's (the mesh is the default one, spelled out)
+# so that the fit (about 20 solves) takes well under two minutes; docs/fitting.md has what that costs.
 cell:     {diameter_um: 13.7}
 pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
 material: {model: viscoelastic, poissons_ratio: 0.4}   # E, beta, lambda start from fit.parameters
