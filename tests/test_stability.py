@@ -30,6 +30,4 @@ def test_an_aspirated_cell_at_a_moderate_suction_is_stable(element, nu):
     )
     simulation = Simulation(scene, MPI.COMM_WORLD)
     assert simulation.solve().completed
-    W = simulation.problem.W
-    pressure_dofs = W.sub(1).collapse()[0].dofmap.index_map.size_global
-    assert TangentInertia(simulation.equilibrium.loading, pressure_dofs).unstable_modes() == 0
+    assert TangentInertia(simulation.equilibrium.loading).unstable_modes() == 0

@@ -159,8 +159,7 @@ class AspirationRun:
         model's or the mesh's, refinement tells (aspiration.mesh_check). Elastic scenes only."""
         if self.problem.history is not None or not self.states:
             return ""
-        pressure_dofs = self.problem.W.sub(1).collapse()[0].dofmap.index_map.size_global
-        modes = TangentInertia(self.eq.loading, pressure_dofs).unstable_modes()
+        modes = TangentInertia(self.eq.loading).unstable_modes()
         at = f"at the last state (dp = {self.scales.to_Pa(self.states[-1].suction):.4g} Pa)"
         if modes is None:
             return f"; {at} the tangent is singular: on this mesh the state is at its stability limit"

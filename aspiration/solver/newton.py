@@ -180,12 +180,17 @@ class NewtonSolver:
             bc.set(gap, x0=self.w.x.array)
         return self.w.function_space.mesh.comm.allreduce(bool(np.any(gap != 0.0)), op=MPI.LOR)
 
-    def _factorise(self) -> bool:
+    def assemble_jacobian(self) -> PETSc.Mat:
+        """The Jacobian at the current state, in A (the Dirichlet rows set to the identity)."""
         JACOBIAN_EVENT.begin()
         self.A.zeroEntries()
         fem_petsc.assemble_matrix(self.A, self.jacobian_form, bcs=self.bcs, diag=1.0)
         self.A.assemble()
         JACOBIAN_EVENT.end()
+        return self.A
+
+    def _factorise(self) -> bool:
+        self.assemble_jacobian()
         self.ksp.setOperators(self.A)
         try:
             self.ksp.setUp()

@@ -18,8 +18,8 @@ biphasic step's tangent is that of a time-discretised update.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
-from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
 from aspiration.solver.newton import NewtonSolver
@@ -33,18 +33,22 @@ class TangentInertia:
     """The unstable modes of the tangent at the solver's current state (collective)."""
 
     solver: NewtonSolver
-    pressure_dofs: int  # over all ranks
+
+    @cached_property
+    def pressure_dofs(self) -> int:
+        """Over all ranks: the mixed space is (u, p)."""
+        pressure, _ = self.solver.w.function_space.sub(1).collapse()
+        return pressure.dofmap.index_map.size_global
 
     def unstable_modes(self) -> int | None:
         """Negative eigenvalues of the symmetrised tangent beyond the pressure's count; None if
         the factorisation failed (a singular tangent: the state is on its stability limit)."""
-        A = self.solver.A
-        A.zeroEntries()
-        fem_petsc.assemble_matrix(A, self.solver.jacobian_form, bcs=self.solver.bcs, diag=1.0)
-        A.assemble()
+        A = self.solver.assemble_jacobian()
+        transposed = A.copy().transpose()
         symmetric = A.copy()
-        symmetric.axpy(1.0, A.copy().transpose())
+        symmetric.axpy(1.0, transposed)
         symmetric.scale(0.5)
+        transposed.destroy()
         symmetric.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         ksp = PETSc.KSP().create(A.comm)
         try:
