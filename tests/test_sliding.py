@@ -77,3 +77,33 @@ def test_a_solve_the_correction_cannot_converge_is_repeated_as_plain_newton(monk
     loading = [r for state in repeated.states[1:] for r in state.newton]
     assert loading and all(r.corrected_attempt is not None and not r.corrected_attempt.converged for r in loading)
     assert repeated.states[-1].length == pytest.approx(plain.states[-1].length, rel=1e-9)
+
+
+class _Sabotage:
+    """A step correction that keeps Newton from converging: it shakes every trial iterate."""
+
+    def __init__(self, w):
+        self.w, self.rng = w, np.random.default_rng(0)
+
+    def begin(self) -> None:
+        pass
+
+    def apply(self) -> int:
+        self.w.x.array[:] += 1e-3 * self.rng.standard_normal(self.w.x.array.size)
+        self.w.x.scatter_forward()
+        return 0
+
+
+def test_a_corrected_attempt_that_fails_gets_half_the_limit_and_the_plain_one_all_of_it():
+    """The correction converges fast or not at all; plain damped Newton may need the whole limit
+    to carry a snap over the lip (aspiration.solver.newton.CORRECTED_SHARE)."""
+    simulation, _ = _pressed_on_the_lip()
+    solver = simulation.equilibrium.loading
+    solver.correction = _Sabotage(simulation.problem.w)
+    solver.settings = solver.settings.model_copy(update={"max_iterations": 24})
+    simulation.problem.knobs.suction.value *= 1.2
+    report = solver.solve()
+    assert report.converged, report.trace()
+    assert report.corrected_attempt is not None
+    assert report.corrected_attempt.reason == "no convergence in 12 iterations"
+    assert report.iterations == 12 + len(report.damping)

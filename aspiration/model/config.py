@@ -341,11 +341,13 @@ class MeshSettings(Strict):
 
 class NewtonSettings(Strict):
     """Damped Newton (aspiration.solver.newton): converged when the residual norm falls below
-    max(rtol x its first value, atol); max_iterations is a safeguard, not a target."""
+    max(rtol x its first value, atol); max_iterations is a safeguard, not a target (a step
+    that carries an element of the surface over the lip takes 20-50; with the sliding correction
+    half of the limit goes to the corrected attempt, the whole of it to the plain one)."""
 
     rtol: Positive = 1e-9
     atol: Positive = 1e-10
-    max_iterations: Annotated[int, Field(ge=1, le=200)] = 30
+    max_iterations: Annotated[int, Field(ge=1, le=400)] = 60
 
 
 class SteppingSettings(Strict):

@@ -9,7 +9,8 @@ full step is not admissible:
   `MIN_DAMPING`, below which the damped step is taken anyway (contact active sets can need a
   step through a worse residual, and a line search that insists on descent stalls there).
 A step correction (aspiration.solver.sliding) adjusts each trial iterate before its residual is
-measured; a solve that does not converge with it is repeated from its start without it.
+measured; a solve that does not converge with it within `CORRECTED_SHARE` of the iteration limit
+is repeated from its start without it, with the whole limit.
 A `Border` makes the load parameter one more unknown, fixed by one more equation on the state
 (aspiration.solver.length_control prescribes L and finds the suction): each iteration solves the
 bordered system by block elimination with the same factorisation, and the residual norm is
@@ -50,6 +51,10 @@ RESIDUAL_GROWTH = 2.0  # a trial iterate may raise the residual norm by at most 
 MIN_DAMPING = 1.0 / 16  # ...unless the step is already damped this far
 MAX_HALVINGS = 10  # below 2^-10 of the Newton step there is nothing left to try
 CYCLE_TOLERANCE = 1e-2  # |r_k - r_(k-2)| below this fraction of r_k: Newton is cycling
+# The corrected attempt converges within about 30 iterations or not at all; plain damped Newton
+# carries a snap of the contact (a surface element passing the lip) through in 20-50. So the
+# corrected attempt gets this share of the iteration limit and the plain one all of it.
+CORRECTED_SHARE = 0.5
 
 
 BORDER_STEP = 1e-7  # the central difference of the residual in the load parameter (it is smooth in it)
@@ -228,11 +233,12 @@ class NewtonSolver:
         if not np.isfinite(norms[0]):
             return stop(False, "the starting state has a non-finite residual")
         tolerance = max(s.rtol * norms[0], s.atol)
+        cap = s.max_iterations if correction is None else max(1, int(s.max_iterations * CORRECTED_SHARE))
         while True:
             if norms[-1] <= tolerance and (damping or norms[0] <= s.atol):
                 return stop(True, "residual below tolerance")
-            if len(damping) == s.max_iterations:
-                return stop(False, f"no convergence in {s.max_iterations} iterations")
+            if len(damping) == cap:
+                return stop(False, f"no convergence in {cap} iterations")
             column = None if border is None else self._load_column(border)
             if not self._factorise():
                 return stop(False, "the Jacobian could not be factorised")
