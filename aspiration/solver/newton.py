@@ -26,9 +26,13 @@ skipped; the check is made once per solve.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import platform
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Protocol
 
 import dolfinx_solver  # noqa: F401
@@ -126,7 +130,7 @@ class NewtonSolver:
         self.w, self.bcs, self.settings = w, list(bcs), settings
         self.correction = correction
         self.locate = locate  # names where a failed solve's residual is largest (collective)
-        options = {"scalar_type": PETSc.ScalarType}
+        options, jit_options = {"scalar_type": PETSc.ScalarType}, kernel_jit_options(jit_options)
         self.residual_form = fem.form(residual, form_compiler_options=options, jit_options=jit_options)
         jacobian = ufl.derivative(residual, w, ufl.TrialFunction(w.function_space))
         self.jacobian_form = fem.form(jacobian, form_compiler_options=options, jit_options=jit_options)
@@ -307,6 +311,30 @@ class NewtonSolver:
         s.iterations += report.iterations
         s.seconds += report.seconds
         s.reports.append(report)
+
+
+def kernel_jit_options(jit_options: dict | None = None) -> dict:
+    """JIT options for the residual and Jacobian kernels, a third of an iteration: optimised for
+    this CPU, with sums reassociated so that they vectorise. Not -ffast-math: its finite-math
+    assumption would hide the NaN by which an inverted element rejects a trial iterate. Code for
+    this CPU must not be loaded on another one sharing the cache (a cluster's home directory), so
+    the CPU's name goes into the flags and with them into the cache key. The caller's options win."""
+    flags = ["-O3", "-fassociative-math", "-fno-signed-zeros", "-fno-trapping-math"]
+    if platform.machine().lower() in ("x86_64", "amd64"):
+        flags += ["-march=native", f"-DASPIRATION_CPU={_cpu_tag()}"]
+    return {"cffi_extra_compile_args": flags, **(jit_options or {})}
+
+
+@functools.cache
+def _cpu_tag() -> str:
+    """A short hash of this CPU's model and instruction sets."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        text = platform.processor()
+    wanted = ("model name", "flags")
+    lines = {line.split(":")[0].strip(): line for line in text.splitlines() if line.split(":")[0].strip() in wanted}
+    return hashlib.sha1("\n".join(sorted(lines.values())).encode()).hexdigest()[:12]
 
 
 def _lu_solver(A: PETSc.Mat, prefix: str, linear_solver: str) -> PETSc.KSP:
