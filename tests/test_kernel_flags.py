@@ -37,8 +37,9 @@ def problem():
 
 
 def _solver(problem, jit_options) -> NewtonSolver:
-    settings = NewtonSettings()
-    return NewtonSolver(problem.residual, problem.w, problem.bcs, prefix="kernels_", settings=settings, jit_options=jit_options)
+    return NewtonSolver(
+        problem.residual, problem.w, problem.bcs, prefix="kernels_", settings=NewtonSettings(), jit_options=jit_options
+    )
 
 
 def test_the_fast_kernels_give_the_plain_ones_numbers(problem):
