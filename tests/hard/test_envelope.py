@@ -39,6 +39,9 @@ MODEL_LIMITS = {
     (480.0, 0.4, 10.0),
 }
 LIMIT_DP_OVER_E = {0.3: 1.050, 0.4: 1.361, 0.45: 1.655, 0.49: 2.10, 0.5: 2.29}  # on the finest level
+# The incompressible one is drawn in along a sawtooth of element snaps: its peaks on the three
+# levels fall by about 2% each (docs/robustness.md), not yet shown to converge.
+SAWTOOTH = {(260.0, 0.5, 10.0)}
 # the softest incompressible cell (the surface layer), one that needs length control, and the
 # smallest cells at the largest L
 CI = {(260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
@@ -67,7 +70,10 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
     if result.status != "completed":
         assert scene not in REACHES_700, result.message
         check_clean_stop(result, tmp_path)
-        assert ("so it is the model's" in result.message) == (scene in MODEL_LIMITS), result.message
+        if scene in SAWTOOTH:
+            assert "so it is the model's" in result.message or "it is the mesh's" in result.message, result.message
+        else:
+            assert ("so it is the model's" in result.message) == (scene in MODEL_LIMITS), result.message
         E, nu, _ = scene
         if scene in MODEL_LIMITS:  # past the peak suction the tangent has lost its stability, but nu 0.5
             said = "the tangent has 1 unstable mode" if nu < 0.5 else "the tangent "  # is drawn in on a sawtooth
