@@ -143,6 +143,7 @@ class NewtonSolver:
         self.b = fem_petsc.create_vector(w.function_space)
         self.dx = self.A.createVecRight()
         self._column, self._along = self.b.duplicate(), self.A.createVecRight()  # a border's extra solve
+        self._lu = (prefix, linear_solver)
         self.ksp = _lu_solver(self.A, prefix, linear_solver)
         self.stats = SolverStats()
         self._lift = bool(self.bcs)  # whether this solve started off the Dirichlet conditions
@@ -203,9 +204,15 @@ class NewtonSolver:
         self.ksp.setOperators(self.A)
         try:
             self.ksp.setUp()
+            failed = self.ksp.getPC().getFailedReason() != 0
         except PETSc.Error:
-            return False
-        return self.ksp.getPC().getFailedReason() == 0
+            failed = True
+        if failed:
+            # PETSc's MUMPS interface skips every later numeric factorisation once one has failed
+            # (INFOG(1) < 0 stays set), and the next solve then raises: start from a fresh solver
+            self.ksp.destroy()
+            self.ksp = _lu_solver(self.A, *self._lu)
+        return not failed
 
     def solve(self, border: Border | None = None) -> NewtonReport:
         t0 = time.perf_counter()
