@@ -27,23 +27,20 @@ def test_the_callers_options_win_and_the_cpu_is_in_the_cache_key():
 
 
 @pytest.fixture(scope="module")
-def problem():
+def simulation():
     """A converged state under a suction it was not solved for: every term awake, nothing inverted."""
     simulation = Simulation(parse_scene(scene_dict(**QUICK)), MPI.COMM_SELF)
     assert simulation.solve().completed
-    problem = simulation.problem
-    problem.knobs.suction.value = 1.5 * float(problem.knobs.suction.value)
-    return problem
+    suction = simulation.problem.knobs.suction
+    suction.value = 1.5 * float(suction.value)
+    return simulation
 
 
-def _solver(problem, jit_options) -> NewtonSolver:
-    return NewtonSolver(
-        problem.residual, problem.w, problem.bcs, prefix="kernels_", settings=NewtonSettings(), jit_options=jit_options
+def test_the_fast_kernels_give_the_plain_ones_numbers(simulation):
+    fast, problem = simulation.equilibrium.loading, simulation.problem  # compiled with kernel_jit_options
+    plain = NewtonSolver(
+        problem.residual, problem.w, problem.bcs, prefix="kernels_", settings=NewtonSettings(), jit_options=PLAIN
     )
-
-
-def test_the_fast_kernels_give_the_plain_ones_numbers(problem):
-    fast, plain = _solver(problem, None), _solver(problem, PLAIN)
     assert fast.residual_norm() == pytest.approx(plain.residual_norm(), rel=1e-12)
     assert np.allclose(fast.b.array, plain.b.array, rtol=0, atol=1e-12 * plain.b.norm())
     difference = fast.assemble_jacobian().copy()

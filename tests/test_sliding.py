@@ -62,44 +62,34 @@ def test_the_equilibrium_does_not_depend_on_the_correction(pressures):
     assert lengths[0] == pytest.approx(lengths[1], rel=1e-9)
 
 
+def _shoving(by: float):
+    """A correction that moves the pressed surface by `by` Rp radially after every trial step."""
+
+    def shove(self) -> int:
+        self.w.x.array[self._dofs[self._owned[:, 0], 0]] += by
+        self.w.x.scatter_forward()
+        return 0
+
+    return shove
+
+
 def test_a_solve_the_correction_cannot_converge_is_repeated_as_plain_newton(monkeypatch):
     """A correction that breaks every step: each solve fails with it, is repeated as plain
     damped Newton, and the run completes with plain Newton's L."""
     _, plain = _pressed_on_the_lip(solver__contact__sliding_correction=False)
-
-    def scramble(self) -> int:
-        self.w.x.array[self._dofs[self._owned[:, 0], 0]] += 0.3  # throws the surface off the lip
-        self.w.x.scatter_forward()
-        return 0
-
-    monkeypatch.setattr(SlidingCorrection, "apply", scramble)
+    monkeypatch.setattr(SlidingCorrection, "apply", _shoving(0.3))  # throws the surface off the lip
     _, repeated = _pressed_on_the_lip()
     loading = [r for state in repeated.states[1:] for r in state.newton]
     assert loading and all(r.corrected_attempt is not None and not r.corrected_attempt.converged for r in loading)
     assert repeated.states[-1].length == pytest.approx(plain.states[-1].length, rel=1e-9)
 
 
-class _Sabotage:
-    """A step correction that keeps Newton from converging: it shakes every trial iterate."""
-
-    def __init__(self, w):
-        self.w, self.rng = w, np.random.default_rng(0)
-
-    def begin(self) -> None:
-        pass
-
-    def apply(self) -> int:
-        self.w.x.array[:] += 1e-3 * self.rng.standard_normal(self.w.x.array.size)
-        self.w.x.scatter_forward()
-        return 0
-
-
-def test_a_corrected_attempt_that_fails_gets_half_the_limit_and_the_plain_one_all_of_it():
+def test_a_corrected_attempt_that_fails_gets_half_the_limit_and_the_plain_one_all_of_it(monkeypatch):
     """The correction converges fast or not at all; plain damped Newton may need the whole limit
     to carry a snap over the lip (aspiration.solver.newton.CORRECTED_SHARE)."""
     simulation, _ = _pressed_on_the_lip()
+    monkeypatch.setattr(SlidingCorrection, "apply", _shoving(1e-3))  # keeps the residual from settling
     solver = simulation.equilibrium.loading
-    solver.correction = _Sabotage(simulation.problem.w)
     solver.settings = solver.settings.model_copy(update={"max_iterations": 24})
     simulation.problem.knobs.suction.value *= 1.2
     report = solver.solve()

@@ -345,9 +345,8 @@ def _cpu_tag() -> str:
         text = Path("/proc/cpuinfo").read_text()
     except OSError:
         text = platform.processor()
-    wanted = ("model name", "flags")
-    lines = {line.split(":")[0].strip(): line for line in text.splitlines() if line.split(":")[0].strip() in wanted}
-    return hashlib.sha1("\n".join(sorted(lines.values())).encode()).hexdigest()[:12]
+    described = {line for line in text.splitlines() if line.partition(":")[0].strip() in ("model name", "flags")}
+    return hashlib.sha1("\n".join(sorted(described)).encode()).hexdigest()[:12]
 
 
 def _lu_solver(A: PETSc.Mat, prefix: str, linear_solver: str) -> PETSc.KSP:
