@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 from conftest import scene_dict
 
+from aspiration.api import Simulation
 from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
+from aspiration.solver.equilibrium import ContactKept
 
 E, NU, TARE = 480.0, 0.4, 10.0
 # Below ~100 Pa the jump also reflects the tare seating, which the soft (relaxed) cell and the
@@ -64,10 +66,13 @@ def test_fast_ramp_jump_is_elastic_with_shear_modulus_one_plus_beta(tmp_path):
     assert jump == pytest.approx(elastic_length(tmp_path / "el", TARE + JUMP_PA, E_fast, nu_fast), rel=2e-2)
 
 
-def test_release_recovers_the_tare_shape(tmp_path):
+def test_release_recovers_the_tare_shape():
     """After the suction is released, L recovers with the solid's retardation time
     lambda (1 + beta) (a standard linear solid under load control): a hold of 10 of those brings
-    it back within 1e-3 Rp."""
+    it back within 1e-3 Rp. No Newton solve fails on the way: at the tare the few pressed points
+    are in the contact law's soft onset, and a full step that lifts them all off the glass is
+    damped back (aspiration.solver.equilibrium.ContactKept) instead of converging on the floating
+    branch and being rejected as lost contact."""
     lam, beta = 1.0, 1.0
     protocol = [
         {"ramp_to_Pa": TARE + 200.0, "over_s": 0.5},
@@ -75,10 +80,30 @@ def test_release_recovers_the_tare_shape(tmp_path):
         {"ramp_to_Pa": TARE, "over_s": 0.5},
         {"hold_s": 10 * lam * (1 + beta)},
     ]
-    result = run(tmp_path, viscoelastic(beta, lam, protocol))
-    lengths = np.array([s.length for s in result.states])
+    simulation = Simulation(parse_scene(viscoelastic(beta, lam, protocol)))
+    solution = simulation.solve()
+    assert solution.status == "completed", solution.message
+    lengths = np.array([s.length for s in solution.states])
     assert lengths.max() > 0.3
     assert abs(lengths[-1]) < 1e-3
+    assert simulation.equilibrium.loading.stats.failures == 0
+
+
+def test_a_trial_that_lifts_the_cell_off_the_glass_is_not_admitted():
+    """ContactKept on the seated tare state: a rigid axial shift out of the mouth by 0.05 Rp
+    leaves no point pressed and is refused; the same shift into the mouth is admitted."""
+    simulation = Simulation(parse_scene(viscoelastic(1.0, 1.0, [{"hold_s": 1.0}])))
+    simulation.solve()
+    check, w = ContactKept(simulation.equilibrium.contact), simulation.problem.w
+    _, dofs = simulation.problem.W.sub(0).collapse()
+    axial = np.asarray(dofs).reshape(-1, 2)[:, 1]
+    seated = w.x.array.copy()
+    check.begin()
+    for shift, admitted in ((-0.05, False), (0.05, True)):
+        w.x.array[:] = seated
+        w.x.array[axial] += shift
+        w.x.scatter_forward()
+        assert check.admits() is admitted
 
 
 def test_time_integration_converges_at_second_order_on_the_scene(tmp_path):

@@ -1,8 +1,10 @@
 """One equilibrium at the current knobs: Newton, then the checks a converged state must pass.
 
-- Lost contact: a cell under suction cannot float free. A loading solve that ends without
-  contact found the spurious rigid-motion branch (a fast release can overshoot out of the
-  mouth), so it failed.
+- Lost contact: a cell under suction cannot float free. Only the glass holds it axially, so a
+  Newton iterate without contact has a free rigid mode, and the next step jumps the cell about
+  1 Rp out of the mouth, onto a spurious branch where the suction has no surface left to act on
+  and every state is an equilibrium. A loading iterate that lifts the whole cell off is therefore
+  damped back (`ContactKept`), and a loading solve that ends without contact failed.
 - Folds: a state whose surface crosses itself (the lip tucks the surface layer under itself, a
   crease) has the cell passing through itself, which the model without self-contact cannot
   exclude otherwise: it failed too.
@@ -54,6 +56,28 @@ def seal_for_arc(arc: tuple[float, float, float], angle: float, half_width: floa
     return min(max(centroid, first + half_width), last - half_width)
 
 
+class ContactKept:
+    """Newton's trial check for loading solves: an iterate may not lift the whole cell off the
+    glass if the step started on it (at a 10 Pa tare the few pressed points are in the contact
+    law's soft onset, and a full step can lift them all)."""
+
+    requirement = "the cell on the glass"
+
+    def __init__(self, contact: ContactState):
+        self.contact = contact
+        self.touching = False
+
+    def begin(self) -> None:
+        self.contact.update()
+        self.touching = self.contact.touches()
+
+    def admits(self) -> bool:
+        if not self.touching:
+            return True
+        self.contact.update()
+        return self.contact.touches()
+
+
 class Equilibrium:
     """Solves for one equilibrium at the current knobs, with the acceptance checks above."""
 
@@ -63,7 +87,9 @@ class Equilibrium:
         sliding = SlidingCorrection(problem) if scene.solver.contact.sliding_correction else None
         locate = ResidualLocation(problem.W, problem.geometry.placement)
 
-        def newton(residual, prefix: str, settings=scene.solver.newton) -> NewtonSolver:
+        self.contact = ContactState(problem)
+
+        def newton(residual, prefix: str, settings=scene.solver.newton, check=None) -> NewtonSolver:
             return NewtonSolver(
                 residual,
                 problem.w,
@@ -74,12 +100,12 @@ class Equilibrium:
                 jit_options=jit_options,
                 correction=sliding,
                 locate=locate,
+                check=check,
             )
 
-        self.loading = newton(problem.residual, "aspiration_load_")
+        self.loading = newton(problem.residual, "aspiration_load_", check=ContactKept(self.contact))
         rungs = scene.solver.newton.model_copy(update={"rtol": scene.solver.seating.rtol})
         self.seating = newton(problem.seating_residual, "aspiration_seat_", rungs)
-        self.contact = ContactState(problem)
         self.folds = SurfaceFolds(problem)
         self.tip = TipDisplacement(problem)
         self.volume = VolumeChange(problem)

@@ -84,6 +84,16 @@ class StepCorrection(Protocol):
     def apply(self) -> int: ...  # correct the trial iterate in place
 
 
+class TrialCheck(Protocol):
+    """Whether a trial iterate may be taken at all (collective)."""
+
+    requirement: str  # what it keeps, for the failure reason
+
+    def begin(self) -> None: ...  # the iterate the step starts from
+
+    def admits(self) -> bool: ...  # the trial iterate now in w
+
+
 @dataclass(frozen=True)
 class NewtonReport:
     converged: bool
@@ -131,9 +141,11 @@ class NewtonSolver:
         jit_options: dict | None = None,
         correction: StepCorrection | None = None,
         locate: Callable[[np.ndarray], str] | None = None,
+        check: TrialCheck | None = None,
     ):
         self.w, self.bcs, self.settings = w, list(bcs), settings
         self.correction = correction
+        self.check = check
         self.locate = locate  # names where a failed solve's residual is largest (collective)
         options, jit_options = {"scalar_type": PETSc.ScalarType}, kernel_jit_options(jit_options)
         self.residual_form = fem.form(residual, form_compiler_options=options, jit_options=jit_options)
@@ -260,7 +272,8 @@ class NewtonSolver:
             cycling = len(norms) >= 3 and abs(norms[-1] - norms[-3]) <= CYCLE_TOLERANCE * norms[-1]
             step = self._damped_step(norms[-1], 0.5 if cycling else 1.0, correction, border, load_step)
             if step is None:
-                return stop(False, "no damped step keeps the residual finite")
+                kept = "" if self.check is None else f" and {self.check.requirement}"
+                return stop(False, f"no damped step keeps the residual finite{kept}")
             norms.append(step[1])
             damping.append(step[0])
 
@@ -292,6 +305,8 @@ class NewtonSolver:
         step = self.dx.array_r[:owned]
         if correction is not None:
             correction.begin()
+        if self.check is not None:
+            self.check.begin()
         for _ in range(MAX_HALVINGS + 1):
             w.x.array[:owned] = before[:owned] - alpha * step
             w.x.scatter_forward()
@@ -299,6 +314,9 @@ class NewtonSolver:
                 border.set(load + alpha * load_step)
             if correction is not None:
                 correction.apply()
+            if self.check is not None and not self.check.admits():
+                alpha *= 0.5
+                continue
             trial = self._merit(border)
             if np.isfinite(trial) and (trial <= RESIDUAL_GROWTH * norm or alpha <= MIN_DAMPING):
                 return alpha, trial

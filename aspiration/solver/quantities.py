@@ -121,6 +121,10 @@ class ContactState:
     def max_penetration(self) -> float:
         return global_max(self._mesh.comm, self._values[:, 1])
 
+    def touches(self) -> bool:
+        """Whether any point is pressed on the glass (collective)."""
+        return self._mesh.comm.allreduce(bool(np.any(self._values[:, 0] > 0)), op=MPI.LOR)
+
     def arc(self, threshold: float = 0.0) -> tuple[float, float, float] | None:
         """(first, centroid, last) seal angle of the points pressed harder than threshold, the
         centroid weighted by the contact pressure; None if there are none."""
