@@ -66,6 +66,7 @@ def test_fast_ramp_jump_is_elastic_with_shear_modulus_one_plus_beta(tmp_path):
     assert jump == pytest.approx(elastic_length(tmp_path / "el", TARE + JUMP_PA, E_fast, nu_fast), rel=2e-2)
 
 
+@pytest.mark.mpi  # the trial check is collective
 def test_release_recovers_the_tare_shape():
     """After the suction is released, L recovers with the solid's retardation time
     lambda (1 + beta) (a standard linear solid under load control): a hold of 10 of those brings
@@ -89,6 +90,7 @@ def test_release_recovers_the_tare_shape():
     assert simulation.equilibrium.loading.stats.failures == 0
 
 
+@pytest.mark.mpi
 def test_a_trial_that_lifts_the_cell_off_the_glass_is_not_admitted():
     """ContactKept on the seated tare state: a rigid axial shift out of the mouth by 0.05 Rp
     leaves no point pressed and is refused; the same shift into the mouth is admitted."""
