@@ -1,4 +1,5 @@
-"""A failed LU factorisation is a failed Newton iteration, and the next one factorises afresh.
+"""Newton iterations that cannot go on. A failed LU factorisation is a failed Newton iteration,
+and the next one factorises afresh; a step none of whose trials is admissible says what they broke.
 
 PETSc's MUMPS interface keeps MUMPS's error code after a failed numeric factorisation and skips
 every later one, so the next linear solve raised (INFOG(1) = -3) out of a run instead of being a
@@ -31,3 +32,26 @@ def test_a_singular_jacobian_fails_one_attempt_and_the_next_factorises_afresh():
     assert report.corrected_attempt is not None
     assert report.corrected_attempt.reason == "the Jacobian could not be factorised"
     assert report.converged, report.trace()
+
+
+class _Refusing:
+    """A trial check that refuses every iterate."""
+
+    requirement = "the cell on the glass"
+
+    def begin(self) -> None:
+        pass
+
+    def admits(self) -> bool:
+        return False
+
+
+def test_a_solve_whose_every_trial_the_check_refuses_says_so():
+    """The failure names what the trials broke: here the check's requirement, not a NaN."""
+    simulation = Simulation(parse_scene(scene_dict(**QUICK)))
+    solver = simulation.equilibrium.loading
+    solver.check = _Refusing()
+    simulation.problem.knobs.suction.value = 0.2
+    report = solver.solve()
+    assert not report.converged
+    assert report.reason == "no damped step keeps the cell on the glass"

@@ -271,9 +271,8 @@ class NewtonSolver:
             # fade flipping) is broken by starting this step at half length
             cycling = len(norms) >= 3 and abs(norms[-1] - norms[-3]) <= CYCLE_TOLERANCE * norms[-1]
             step = self._damped_step(norms[-1], 0.5 if cycling else 1.0, correction, border, load_step)
-            if step is None:
-                kept = "" if self.check is None else f" and {self.check.requirement}"
-                return stop(False, f"no damped step keeps the residual finite{kept}")
+            if isinstance(step, str):
+                return stop(False, f"no damped step keeps {step}")
             norms.append(step[1])
             damping.append(step[0])
 
@@ -295,9 +294,10 @@ class NewtonSolver:
         correction: StepCorrection | None = None,
         border: Border | None = None,
         load_step: float = 0.0,
-    ) -> tuple[float, float] | None:
+    ) -> tuple[float, float] | str:
         """Step w -= alpha dx (then corrected), and the load parameter by alpha load_step, with the
-        largest admissible alpha from the one given; returns (alpha, new norm)."""
+        largest admissible alpha from the one given; returns (alpha, new norm), or, if no alpha
+        is admissible, what the trials broke."""
         w = self.w
         before = w.x.array.copy()
         load = None if border is None else border.value()
@@ -307,6 +307,7 @@ class NewtonSolver:
             correction.begin()
         if self.check is not None:
             self.check.begin()
+        broken: dict[str, None] = {}  # what refused trials broke, in order
         for _ in range(MAX_HALVINGS + 1):
             w.x.array[:owned] = before[:owned] - alpha * step
             w.x.scatter_forward()
@@ -315,14 +316,17 @@ class NewtonSolver:
             if correction is not None:
                 correction.apply()
             if self.check is not None and not self.check.admits():
+                broken[self.check.requirement] = None
                 alpha *= 0.5
                 continue
             trial = self._merit(border)
             if np.isfinite(trial) and (trial <= RESIDUAL_GROWTH * norm or alpha <= MIN_DAMPING):
                 return alpha, trial
+            if not np.isfinite(trial):
+                broken["the residual finite"] = None
             alpha *= 0.5
         self._restore((before, load), border)
-        return None
+        return " and ".join(broken)
 
     def _restore(self, start: tuple[np.ndarray, float | None], border: Border | None = None) -> None:
         values, load = start
