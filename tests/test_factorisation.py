@@ -39,7 +39,7 @@ class _Refusing:
 
     requirement = "the cell on the glass"
 
-    def begin(self) -> None:
+    def start(self) -> None:
         pass
 
     def admits(self) -> bool:

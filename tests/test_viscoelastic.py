@@ -100,7 +100,7 @@ def test_a_trial_that_lifts_the_cell_off_the_glass_is_not_admitted():
     _, dofs = simulation.problem.W.sub(0).collapse()
     axial = np.asarray(dofs).reshape(-1, 2)[:, 1]
     seated = w.x.array.copy()
-    check.begin()
+    check.start()
     for shift, admitted in ((-0.05, False), (0.05, True)):
         w.x.array[:] = seated
         w.x.array[axial] += shift

@@ -58,8 +58,9 @@ def seal_for_arc(arc: tuple[float, float, float], angle: float, half_width: floa
 
 class ContactKept:
     """Newton's trial check for loading solves: an iterate may not lift the whole cell off the
-    glass if the step started on it (at a 10 Pa tare the few pressed points are in the contact
-    law's soft onset, and a full step can lift them all)."""
+    glass if the attempt started on it (at a 10 Pa tare the few pressed points are in the contact
+    law's soft onset, and a full step can lift them all). An admitted iterate touches, so only
+    the attempt's start and the trials are sampled."""
 
     requirement = "the cell on the glass"
 
@@ -67,7 +68,7 @@ class ContactKept:
         self.contact = contact
         self.touching = False
 
-    def begin(self) -> None:
+    def start(self) -> None:
         self.contact.update()
         self.touching = self.contact.touches()
 

@@ -85,11 +85,12 @@ class StepCorrection(Protocol):
 
 
 class TrialCheck(Protocol):
-    """Whether a trial iterate may be taken at all (collective)."""
+    """Whether a trial iterate may be taken at all (collective). It is asked only about a trial
+    that passes the residual's tests, and one it admits is the next iterate."""
 
     requirement: str  # what it keeps, for the failure reason
 
-    def begin(self) -> None: ...  # the iterate the step starts from
+    def start(self) -> None: ...  # the iterate an attempt starts from
 
     def admits(self) -> bool: ...  # the trial iterate now in w
 
@@ -255,6 +256,8 @@ class NewtonSolver:
 
         if not np.isfinite(norms[0]):
             return stop(False, "the starting state has a non-finite residual")
+        if self.check is not None:
+            self.check.start()
         tolerance = max(s.rtol * norms[0], s.atol)
         cap = s.max_iterations if correction is None else max(1, int(s.max_iterations * CORRECTED_SHARE))
         while True:
@@ -305,8 +308,6 @@ class NewtonSolver:
         step = self.dx.array_r[:owned]
         if correction is not None:
             correction.begin()
-        if self.check is not None:
-            self.check.begin()
         broken: dict[str, None] = {}  # what refused trials broke, in order
         for _ in range(MAX_HALVINGS + 1):
             w.x.array[:owned] = before[:owned] - alpha * step
@@ -315,14 +316,12 @@ class NewtonSolver:
                 border.set(load + alpha * load_step)
             if correction is not None:
                 correction.apply()
-            if self.check is not None and not self.check.admits():
-                broken[self.check.requirement] = None
-                alpha *= 0.5
-                continue
             trial = self._merit(border)
             if np.isfinite(trial) and (trial <= RESIDUAL_GROWTH * norm or alpha <= MIN_DAMPING):
-                return alpha, trial
-            if not np.isfinite(trial):
+                if self.check is None or self.check.admits():
+                    return alpha, trial
+                broken[self.check.requirement] = None
+            elif not np.isfinite(trial):
                 broken["the residual finite"] = None
             alpha *= 0.5
         self._restore((before, load), border)
