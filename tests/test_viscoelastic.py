@@ -9,7 +9,6 @@ from conftest import scene_dict
 from aspiration.api import Simulation
 from aspiration.model.config import parse_scene
 from aspiration.run import run_scene
-from aspiration.solver.equilibrium import ContactKept
 
 E, NU, TARE = 480.0, 0.4, 10.0
 # Below ~100 Pa the jump also reflects the tare seating, which the soft (relaxed) cell and the
@@ -92,11 +91,12 @@ def test_release_recovers_the_tare_shape():
 
 @pytest.mark.mpi
 def test_a_trial_that_lifts_the_cell_off_the_glass_is_not_admitted():
-    """ContactKept on the seated tare state: a rigid axial shift out of the mouth by 0.05 Rp
-    leaves no point pressed and is refused; the same shift into the mouth is admitted."""
+    """The loading solver's ContactKept on the seated tare state: a rigid axial shift out of the
+    mouth by 0.05 Rp leaves no point pressed and is refused; the same shift into the mouth is
+    admitted."""
     simulation = Simulation(parse_scene(viscoelastic(1.0, 1.0, [{"hold_s": 1.0}])))
     simulation.solve()
-    check, w = ContactKept(simulation.equilibrium.contact), simulation.problem.w
+    check, w = simulation.equilibrium.loading.check, simulation.problem.w
     _, dofs = simulation.problem.W.sub(0).collapse()
     axial = np.asarray(dofs).reshape(-1, 2)[:, 1]
     seated = w.x.array.copy()
