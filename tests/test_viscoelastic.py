@@ -135,7 +135,7 @@ def test_time_integration_converges_at_second_order_on_the_scene(tmp_path):
 
 def test_default_stepping_is_within_half_a_percent_of_refined(tmp_path):
     """examples/creep.yaml shortened to a 60 s hold: the default adaptive steps against steps
-    refined by a 100x tighter stress tolerance, L(t) over the hold within 0.5%."""
+    refined by a 400x tighter stress tolerance (1e-5 G), L(t) over the hold within 0.5%."""
     import yaml
     from conftest import EXAMPLES
 

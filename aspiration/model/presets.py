@@ -4,10 +4,10 @@ A preset fills in the mesh and time-tolerance keys a scene does not set itself; 
 scene sets win. The values are the cheapest settings that `make bench` (docs/benchmarks.md)
 showed to meet each target on the examples:
 
-- fast, 2%: P2/P1 triangles at mouth 0.1 Rp (0.5% on the elastic example at half the default's
-  time), time tolerances 4x looser than the default;
+- fast, 2%: P2/P1 triangles at mouth 0.1 Rp (0.5% on the elastic example with 1474 dofs against
+  the default's 2312), time tolerances 4x looser than the default;
 - default, 0.5%: the schema's defaults, P2/P1 triangles at mouth 0.07 Rp (0.2% on the elastic
-  example; the bench now finds Q2/Q1 quads at 0.07 Rp as accurate at two thirds of the time, but
+  example; Q2/Q1 quads at 0.07 Rp are as accurate, at about twice the Newton iterations, and
   the hard cases and the envelope of docs/robustness.md are measured on these triangles) and the
   default time tolerances. A nearly incompressible cell (an elastic or viscoelastic model with
   nu > 0.45) also gets a 0.035 Rp layer on the surface of the mouth band: without it the P1
