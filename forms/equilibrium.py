@@ -13,5 +13,5 @@ def stress_power(P, v, X) -> ufl.core.expr.Expr:
 
 
 def mixed_solid_work(material, F, p, v, q, X) -> ufl.core.expr.Expr:
-    """The u-p solid of forms.neo_hookean: stress power plus the volumetric constraint (times dx)."""
+    """A u-p solid (any forms.solid.MixedSolid): stress power plus the volumetric constraint (times dx)."""
     return stress_power(material.first_piola(F, p), v, X) + material.pressure_constraint(F, p) * q * radius(X)

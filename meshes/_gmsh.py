@@ -21,7 +21,8 @@ GMSH_RANK = 0
 
 @contextlib.contextmanager
 def gmsh_model(name: str, comm: MPI.Comm) -> Iterator[gmsh.model | None]:
-    """A fresh gmsh model on rank 0 (None elsewhere); gmsh is finalized afterwards.
+    """A fresh gmsh model on rank 0 (None elsewhere); gmsh is finalized afterwards if it was
+    started here.
 
     The gmsh library installs its own C-level signal handlers, which would turn a later SIGTERM
     into an abrupt exit: the Python handlers in force before are re-installed afterwards."""

@@ -21,8 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-CIRCLE = 2.0
-
 
 def superellipse_size(fillet_radius: float, exponent: float) -> float:
     """The superellipse size s whose apex is the apex of a circular fillet of radius rf:

@@ -48,6 +48,14 @@ EXPECTED = {
     "missing_material.yaml": "material: required key is missing",
     "tension_crushes_cell.yaml": "material.cortical_tension_N_per_m = 0.003 crushes the 13.7 um cell",
     "tension_shrinks_cell_below_pipette.yaml": "material.cortical_tension_N_per_m = 0.0005 shrinks the cell to 4.63 um",
+    "newton_rtol_one.yaml": "solver.newton.rtol = 1.0: must be < 1",
+    "band_past_contact_margin.yaml": "mesh.mouth_band_over_Rp = 3 exceeds mesh.contact_margin_over_Rp = 2",
+    "pressure_repeated.yaml": "loading.pressures_Pa[2] = 100 equals loading.pressures_Pa[1]",
+    "pressure_equals_tare.yaml": "loading.pressures_Pa[0] = 10 equals loading.tare_pressure_Pa",
+    "step_bounds_out_of_order.yaml": "solver.stepping.min_increment = 0.5 exceeds "
+    "solver.stepping.initial_increment = 0.2",
+    "seating_ladder_rising.yaml": "solver.seating.spring_E_per_Rp[1] = 10 is not below the rung before it (0.1)",
+    "output_time_zero.yaml": "output.times_s[0] = 0: must be > 0",
 }
 
 

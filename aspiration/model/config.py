@@ -297,6 +297,14 @@ class Loading(Strict):
                     "the tare holds the cell on the lip, so every pressure (a total suction) must be at least "
                     "the tare"
                 )
+        before = [("loading.tare_pressure_Pa", self.tare_pressure_Pa)]
+        before += [(f"loading.pressures_Pa[{i}]", p) for i, p in enumerate(self.pressures_Pa or [])]
+        for (was, p0), (key, p) in zip(before, before[1:]):
+            if p == p0:
+                raise ValueError(
+                    f"{key} = {p:g} equals {was}: the suction is already there, so it would get no state of its "
+                    "own; remove it"
+                )
         return self
 
     @property
@@ -312,6 +320,16 @@ class Loading(Strict):
             times.append(times[-1] + (segment.over_s if ramp else segment.hold_s))
             suctions.append(segment.ramp_to_Pa if ramp else suctions[-1])
         return times, suctions
+
+
+def _require_ordered(section: str, settings: BaseModel, names: tuple[str, ...]) -> None:
+    """Refuse bounds out of order (min <= initial <= max), naming both keys."""
+    for low, high in zip(names, names[1:]):
+        if getattr(settings, low) > getattr(settings, high):
+            raise ValueError(
+                f"{section}.{low} = {getattr(settings, low):g} exceeds {section}.{high} = {getattr(settings, high):g}: "
+                f"give {' <= '.join(names)}"
+            )
 
 
 class MeshSettings(Strict):
@@ -334,6 +352,16 @@ class MeshSettings(Strict):
     )
     surface_depth_over_Rp: Annotated[float, Field(gt=0)] = 0.1
 
+    @model_validator(mode="after")
+    def _band_within_margin(self) -> MeshSettings:
+        if self.mouth_band_over_Rp > self.contact_margin_over_Rp:
+            raise ValueError(
+                f"mesh.mouth_band_over_Rp = {self.mouth_band_over_Rp:g} exceeds mesh.contact_margin_over_Rp = "
+                f"{self.contact_margin_over_Rp:g}: the fine band covers surface that can reach the glass only; "
+                "raise contact_margin_over_Rp to at least the band"
+            )
+        return self
+
     def scaled(self, size: float) -> float:
         """Every refinement level halves every size."""
         return size / 2**self.refinement
@@ -345,8 +373,8 @@ class NewtonSettings(Strict):
     that carries an element of the surface over the lip takes 20-50; with the sliding correction
     half of the limit goes to the corrected attempt, the whole of it to the plain one)."""
 
-    rtol: Positive = 1e-9
-    atol: Positive = 1e-10
+    rtol: Annotated[float, Field(gt=0, lt=1)] = 1e-9  # of the first residual: 1 would accept any start
+    atol: Annotated[float, Field(gt=0, lt=1e-3)] = 1e-10  # nondimensional residual norm
     max_iterations: Annotated[int, Field(ge=1, le=400)] = 60
 
 
@@ -361,10 +389,16 @@ class SteppingSettings(Strict):
     cutback: Annotated[float, Field(gt=0, lt=1)] = 0.5
     max_states: Annotated[int, Field(ge=10)] = 5000  # a run that needs more has stalled
 
+    @model_validator(mode="after")
+    def _ordered(self) -> SteppingSettings:
+        _require_ordered("solver.stepping", self, ("min_increment", "initial_increment", "max_increment"))
+        return self
+
 
 class TimeSteppingSettings(Strict):
-    """Time steps of protocol runs, in units of the relaxation time; the step also follows the
-    Newton effort and the local error estimate of the Maxwell stress update."""
+    """Time steps of protocol runs, in units of the scene's time scale: the relaxation time, or
+    the poroelastic time Rp^2 / (H_A k) where that is shorter or there is no relaxation; the step
+    also follows the Newton effort and the local error estimates of the history."""
 
     initial_over_relaxation: Annotated[float, Field(gt=0)] = 0.01
     min_over_relaxation: Annotated[float, Field(gt=0)] = 1e-7
@@ -373,7 +407,14 @@ class TimeSteppingSettings(Strict):
     # make bench: 4x tighter changes L(t) by less than the contact noise floor (1e-4 creep, 6e-4 biphasic)
     stress_tolerance_over_G: Positive = 4e-3
     volume_tolerance: Positive = 1.2e-2  # local error of J per step (biphasic)
+
     fixed_step_s: Positive | None = Field(None, description="constant steps (verification); no adaptivity")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> TimeSteppingSettings:
+        names = ("min_over_relaxation", "initial_over_relaxation", "max_over_relaxation")
+        _require_ordered("solver.time_stepping", self, names)
+        return self
 
 
 class DarcySettings(Strict):
@@ -424,6 +465,17 @@ class SeatingSettings(Strict):
         "the tare state itself, with the spring removed, to solver.newton.rtol",
     )
 
+    @model_validator(mode="after")
+    def _decreasing(self) -> SeatingSettings:
+        ladder = self.spring_E_per_Rp
+        for i in range(1, len(ladder)):
+            if not ladder[i] < ladder[i - 1]:
+                raise ValueError(
+                    f"solver.seating.spring_E_per_Rp[{i}] = {ladder[i]:g} is not below the rung before it "
+                    f"({ladder[i - 1]:g}): the ladder relaxes the spring, so give decreasing values"
+                )
+        return self
+
 
 class SolverSettings(Strict):
     """accuracy: a preset of the mesh and time tolerances (aspiration.model.presets: fast 2%, default
@@ -451,7 +503,9 @@ class SolverSettings(Strict):
 class OutputSettings(Strict):
     directory: str = "results"
     fields: bool = True
-    times_s: list[NonNegative] | None = Field(None, description="times guaranteed a row (protocol runs)")
+    times_s: list[Positive] | None = Field(
+        None, description="times guaranteed a row (protocol runs; after 0, the tare)"
+    )
 
 
 class FitParameter(Strict):

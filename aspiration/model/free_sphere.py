@@ -27,7 +27,7 @@ def free_sphere_stretch(energy, inverse_bulk: float, tension: float, radius: flo
     """The homogeneous stretch l of a free sphere under the tension alone (floats): the Laplace
     pressure 2 gamma / (l Rc) equals -U'(l^3), so (S4) gives kappa (1 - l^3) = 2 gamma / (l Rc).
     The root nearest 1 (the branch continued from gamma = 0); l = 1 if incompressible. `energy`
-    is a forms.neo_hookean.VolumetricEnergy. Raises ValueError if the tension crushes the sphere
+    is a forms.solid.VolumetricEnergy. Raises ValueError if the tension crushes the sphere
     ((S4)'s pressure is bounded by kappa: no root for 2 gamma / (kappa Rc) > 0.47)."""
     if inverse_bulk == 0 or tension == 0:
         return 1.0

@@ -23,13 +23,13 @@ from aspiration.solver.equilibrium import Equilibrium
 from aspiration.solver.newton import Border, NewtonReport
 from aspiration.solver.quantities import BAND_EDGE_OVER_RP
 from aspiration.solver.seating import SeatingFailed, seat
-from aspiration.solver.signals import StopOnSignals, request_stop, stop_requested
+from aspiration.solver.signals import StopOnSignals, stop_requested
 from aspiration.solver.stability import TangentInertia
 from aspiration.solver.stepping import StepTooSmall
 
 log = logging.getLogger("aspiration")
 
-__all__ = ["AspirationRun", "Equilibrium", "RunFailed", "State", "StopOnSignals", "StopRequested", "request_stop"]
+__all__ = ["AspirationRun", "Equilibrium", "RunFailed", "State", "StopOnSignals", "StopRequested"]
 
 
 # below this volume ratio a stop is (S4) letting the lip crush material (docs/robustness.md)

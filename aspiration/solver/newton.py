@@ -1,4 +1,5 @@
-"""Damped Newton for one compiled residual, with MUMPS LU and the checks dolfinx leaves to us.
+"""Damped Newton for one compiled residual, with a direct LU (MUMPS by default) and the checks
+dolfinx leaves to us.
 
 Each iteration assembles the residual and its exact (semismooth where the contact law has a
 kink) Jacobian, factorises it and steps. The step is damped, not the state rejected, when the

@@ -1,0 +1,6 @@
+# Wrong: the fine mouth band (3 Rp) reaches past the surface that can touch the glass (2 Rp).
+cell:     {diameter_um: 13.7}
+pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
+material: {model: elastic, youngs_modulus_Pa: 480.0, poissons_ratio: 0.4}
+loading:  {tare_pressure_Pa: 10.0, pressures_Pa: [50, 100, 200]}
+mesh:     {mouth_band_over_Rp: 3.0}

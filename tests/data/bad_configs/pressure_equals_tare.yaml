@@ -1,0 +1,5 @@
+# Wrong: the first pressure is the tare itself, where the cell already is.
+cell:     {diameter_um: 13.7}
+pipette:  {inner_diameter_um: 5.0, wall_thickness_um: 1.25, corner_radius_um: 0.375}
+material: {model: elastic, youngs_modulus_Pa: 480.0, poissons_ratio: 0.4}
+loading:  {tare_pressure_Pa: 10.0, pressures_Pa: [10, 100, 200]}
