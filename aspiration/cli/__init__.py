@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import gc
 import importlib
-import logging
 import sys
 from pathlib import Path
 
@@ -115,9 +114,9 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse already printed its one-line usage error
         return EXIT_OK if exc.code == 0 else EXIT_BAD_INPUT
-    from aspiration.io.logs import configure
+    from aspiration.io.logs import configure, verbosity_level
 
-    configure(logging.DEBUG if args.verbose else logging.ERROR if args.quiet else logging.INFO)
+    configure(verbosity_level(args))
     if args.command in MODULE_COMMANDS:
         return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)
     if args.command == "plot":

@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import logging
-import sys
 from pathlib import Path
 
-from mpi4py import MPI
-
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, report_error, say
+from aspiration.io.logs import configure, verbosity_level
 from aspiration.model.config import ConfigError
 from aspiration.studies.sweep import (
     SWEEP_CSV,
@@ -73,13 +70,4 @@ def solve(run: SweepRun, args: argparse.Namespace, stamp: str) -> int:
 def configure_progress(args: argparse.Namespace) -> None:
     """Every group leader reports its own scenes: the "aspiration" logger speaks on rank 0
     only, which would show rank 0's share alone. -q and -v as for the rest."""
-    verbose, quiet = getattr(args, "verbose", False), getattr(args, "quiet", False)
-    level = logging.DEBUG if verbose else logging.ERROR if quiet else logging.INFO
-    logger = progress_log
-    logger.handlers.clear()
-    logger.propagate = False
-    handler = logging.StreamHandler(sys.stderr)
-    prefix = f"[{MPI.COMM_WORLD.rank}] " if MPI.COMM_WORLD.size > 1 else ""
-    handler.setFormatter(logging.Formatter(prefix + "%(message)s"))
-    logger.addHandler(handler)
-    logger.setLevel(level)
+    configure(verbosity_level(args), all_ranks=True, name=progress_log.name)

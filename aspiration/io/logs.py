@@ -2,15 +2,25 @@
 
 from __future__ import annotations
 
+import argparse
 import logging
 import sys
 
 from mpi4py import MPI
 
 
-def configure(level: int = logging.INFO, all_ranks: bool = False) -> None:
+def verbosity_level(args: argparse.Namespace) -> int:
+    """The level -v (debug) and -q (errors only) ask for; info otherwise."""
+    if getattr(args, "verbose", False):
+        return logging.DEBUG
+    return logging.ERROR if getattr(args, "quiet", False) else logging.INFO
+
+
+def configure(level: int = logging.INFO, all_ranks: bool = False, name: str = "aspiration") -> None:
+    """One stderr line per record of logger `name`: on rank 0 only, or on every rank with a
+    "[rank] " prefix (all_ranks)."""
     comm = MPI.COMM_WORLD
-    logger = logging.getLogger("aspiration")
+    logger = logging.getLogger(name)
     logger.handlers.clear()
     logger.propagate = False
     if comm.rank != 0 and not all_ranks:

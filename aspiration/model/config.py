@@ -208,6 +208,12 @@ class BiphasicMaterial(SolidMaterial):
             raise ValueError(f"material.{given[0]} belongs to solid: viscoelastic (the solid here is elastic)")
         return self
 
+    def drainage_time_s(self, pipette_radius_um: float) -> float:
+        """The poroelastic time Rp^2 / (H_A k), H_A = kappa + 4 G / 3 (docs/model.md §4)."""
+        G = self.shear_modulus_Pa
+        aggregate = G / self.inverse_bulk_over_shear + 4 * G / 3
+        return (pipette_radius_um * 1e-6) ** 2 / (aggregate * self.permeability_m4_per_Ns)
+
 
 def _named_energy(material: dict, key: str) -> dict:
     """`key: <energy>` (model: or a biphasic solid:) as `key: elastic` with that energy; an energy

@@ -365,9 +365,7 @@ def time_scale_s(scene: Scene) -> float:
     if getattr(mat, "relaxation_time_s", None) is not None:
         scales.append(mat.relaxation_time_s)
     if mat.model == "biphasic":
-        nu = mat.poissons_ratio
-        aggregate = 2 * (1 + nu) / (3 * (1 - 2 * nu)) + 4 / 3  # H_A / G = (kappa + 4 G / 3) / G
-        scales.append(1 / (aggregate * permeability(scene)))
+        scales.append(mat.drainage_time_s(scene.pipette.inner_radius_um))
     return min(scales)
 
 

@@ -70,11 +70,7 @@ def plot_length(directory: Path, out: Path | None = None, results: tuple[dict, d
 
 
 def drainage_time_s(scene) -> float:
-    """Rp^2 / (H_A k), H_A = kappa + 4 G / 3 (docs/model.md §4)."""
-    m = scene.material
-    G = m.shear_modulus_Pa
-    aggregate = G / m.inverse_bulk_over_shear + 4 * G / 3
-    return (scene.pipette.inner_radius_um * 1e-6) ** 2 / (aggregate * m.permeability_m4_per_Ns)
+    return scene.material.drainage_time_s(scene.pipette.inner_radius_um)
 
 
 def _half_space_curves(scene, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, str, str]]:
