@@ -75,20 +75,3 @@ class Darcy:
 def total_first_piola(solid_first_piola, F, p) -> ufl.core.expr.Expr:
     """(S8): the mixture's first Piola stress, P_s - p J F^-T."""
     return solid_first_piola - p * ufl.det(F) * ufl.inv(F).T
-
-
-def cell_size(mesh):
-    """A DG0 field of cell diameters (FFCx has no CellDiameter on curved cells): the h of the
-    Nitsche penalty gamma k / h."""
-    import dolfinx
-    import numpy as np
-    from dolfinx import fem
-
-    space = fem.functionspace(mesh, ("DG", 0))
-    h = fem.Function(space, name="cell_size")
-    tdim = mesh.topology.dim
-    cells = np.arange(
-        mesh.topology.index_map(tdim).size_local + mesh.topology.index_map(tdim).num_ghosts, dtype=np.int32
-    )
-    h.x.array[:] = dolfinx.cpp.mesh.h(mesh._cpp_object, tdim, cells)
-    return h

@@ -16,9 +16,10 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from aspiration.model.config import NewtonSettings
+from aspiration.model.geometry import cell_size
 from aspiration.model.problem import taylor_hood_space
 from aspiration.solver.newton import NewtonSolver
-from forms.biphasic import Darcy, cell_size, total_first_piola
+from forms.biphasic import Darcy, total_first_piola
 from forms.equilibrium import stress_power
 from forms.kinematics import deformation_gradient, radius
 from forms.neo_hookean import NeoHookean, lame_from_young

@@ -15,7 +15,6 @@ from mpi4py import MPI
 
 from aspiration.model.config import Scene
 from aspiration.model.scales import Scales
-from forms.biphasic import cell_size
 from meshes import CellMesh, CellPlacement, PipetteWall, Tags, cell_in_pipette, place_cell
 
 # Facet integrals see the sharp contact onset: they are cheap (1D), so integrate them finely.
@@ -85,6 +84,16 @@ class Geometry:
     @property
     def num_cells(self) -> int:
         return self.mesh.topology.index_map(self.mesh.topology.dim).size_global
+
+
+def cell_size(mesh: dolfinx.mesh.Mesh) -> dolfinx.fem.Function:
+    """A DG0 field of cell diameters (FFCx has no CellDiameter on curved cells): the h of the
+    contact penalty and of the fluid's Nitsche term."""
+    h = dolfinx.fem.Function(dolfinx.fem.functionspace(mesh, ("DG", 0)), name="cell_size")
+    tdim, index_map = mesh.topology.dim, mesh.topology.index_map(mesh.topology.dim)
+    cells = np.arange(index_map.size_local + index_map.num_ghosts, dtype=np.int32)
+    h.x.array[:] = dolfinx.cpp.mesh.h(mesh._cpp_object, tdim, cells)
+    return h
 
 
 def pipette_wall(scene: Scene) -> PipetteWall:
