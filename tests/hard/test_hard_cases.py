@@ -163,8 +163,7 @@ CRUSHED = dict(
 )
 
 
-@pytest.mark.hard
-@pytest.mark.ci
+@pytest.mark.hard  # `make test-hard` only: five solves of the mesh check and one more, 5 min
 def test_a_stop_where_the_lip_crushes_the_cell_says_it_is_the_models_limit(tmp_path):
     """(S4)'s volumetric pressure is bounded by kappa, so the lip can squeeze material flat: this
     scene stops near 275 Pa on every mesh tried (docs/robustness.md) with J near 0 under the lip.
