@@ -138,7 +138,8 @@ def test_biphasic_time_axis_shows_the_drainage_with_both_limits(tmp_path, monkey
     plots.plot_length(out)
     ax = figures[-1].axes[0]
     assert ax.get_xscale() == "symlog"
-    drainage = plots.drainage_time_s(parse_scene(json.loads((out / "summary.json").read_text())["inputs"]))
+    scene = parse_scene(json.loads((out / "summary.json").read_text())["inputs"])
+    drainage = scene.material.drainage_time_s(scene.pipette.inner_radius_um)
     assert 0.3 < drainage < 3.0  # about a second for this cell (docs/model.md §4)
     labels = [line.get_label() for line in ax.get_lines()]
     assert any("undrained" in label for label in labels) and any("drained: E = 480 Pa" in label for label in labels)

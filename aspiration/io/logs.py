@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-import argparse
 import logging
 import sys
+from typing import TYPE_CHECKING
 
 from mpi4py import MPI
+
+if TYPE_CHECKING:
+    import argparse
 
 
 def verbosity_level(args: argparse.Namespace) -> int:

@@ -413,7 +413,6 @@ class TimeSteppingSettings(Strict):
     # make bench: 4x tighter changes L(t) by less than the contact noise floor (1e-4 creep, 6e-4 biphasic)
     stress_tolerance_over_G: Positive = 4e-3
     volume_tolerance: Positive = 1.2e-2  # local error of J per step (biphasic)
-
     fixed_step_s: Positive | None = Field(None, description="constant steps (verification); no adaptivity")
 
     @model_validator(mode="after")
@@ -474,11 +473,11 @@ class SeatingSettings(Strict):
     @model_validator(mode="after")
     def _decreasing(self) -> SeatingSettings:
         ladder = self.spring_E_per_Rp
-        for i in range(1, len(ladder)):
-            if not ladder[i] < ladder[i - 1]:
+        for i, (above, spring) in enumerate(zip(ladder, ladder[1:]), 1):
+            if not spring < above:
                 raise ValueError(
-                    f"solver.seating.spring_E_per_Rp[{i}] = {ladder[i]:g} is not below the rung before it "
-                    f"({ladder[i - 1]:g}): the ladder relaxes the spring, so give decreasing values"
+                    f"solver.seating.spring_E_per_Rp[{i}] = {spring:g} is not below the rung before it "
+                    f"({above:g}): the ladder relaxes the spring, so give decreasing values"
                 )
         return self
 

@@ -54,7 +54,7 @@ def plot_length(directory: Path, out: Path | None = None, results: tuple[dict, d
         for n, (xs, Ls, style, label) in enumerate(_half_space_curves(scene, x), 1):
             ax.plot(xs, Ls, style, lw=1.2, color=f"C{n}", label=label)
         if scene.material.model == "biphasic":
-            linear = 0.1 * drainage_time_s(scene)
+            linear = 0.1 * scene.material.drainage_time_s(scene.pipette.inner_radius_um)
             ax.set_xscale("symlog", linthresh=linear)
             ax.set_xlabel(f"time (s), logarithmic past {linear:.2g} s (the drainage time is {10 * linear:.2g} s)")
         ax.set_title(_run_title(scene, summary), fontsize=9)
@@ -67,10 +67,6 @@ def plot_length(directory: Path, out: Path | None = None, results: tuple[dict, d
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
-
-
-def drainage_time_s(scene) -> float:
-    return scene.material.drainage_time_s(scene.pipette.inner_radius_um)
 
 
 def _half_space_curves(scene, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, str, str]]:
