@@ -3,6 +3,9 @@
 Exit codes: 0 success, 1 the run failed (the message names the state reached; results so far
 are on disk), 2 bad input (one line per problem), 130 interrupted (Ctrl-C or SIGTERM; results
 so far are on disk). Under mpirun, an uncaught error on one rank aborts every rank (exit 1).
+
+`say` (stdout) and `report_error` (stderr) print, on rank 0: they are the command's own output,
+what a user or a script reads. Everything else, the library included, logs (aspiration.io.logs).
 """
 
 from __future__ import annotations
