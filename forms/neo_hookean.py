@@ -15,14 +15,7 @@ import ufl
 from forms._types import Scalar
 from forms.solid import VOLUMETRIC_ENERGIES, MixedSolid, VolumetricEnergy
 
-__all__ = ["VOLUMETRIC_ENERGIES", "NeoHookean", "VolumetricEnergy", "lame_from_young"]
-
-
-def lame_from_young(youngs_modulus: float, poissons_ratio: float) -> tuple[float, float]:
-    """(S3): G = E / (2 (1 + nu)) and 1/kappa = 3 (1 - 2 nu) / E (0 when incompressible)."""
-    shear = youngs_modulus / (2.0 * (1.0 + poissons_ratio))
-    inverse_bulk = 3.0 * (1.0 - 2.0 * poissons_ratio) / youngs_modulus
-    return shear, inverse_bulk
+__all__ = ["VOLUMETRIC_ENERGIES", "NeoHookean", "VolumetricEnergy"]
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,13 @@ QUICK = {
 }
 
 
+def lame_from_young(youngs_modulus: float, poissons_ratio: float) -> tuple[float, float]:
+    """(S3) for the forms' tests, which take moduli directly: G = E / (2 (1 + nu)) and
+    1/kappa = 3 (1 - 2 nu) / E (0 when incompressible)."""
+    shear = youngs_modulus / (2.0 * (1.0 + poissons_ratio))
+    return shear, 3.0 * (1.0 - 2.0 * poissons_ratio) / youngs_modulus
+
+
 def write_scene(path: Path, **sections) -> Path:
     """scene_dict(**sections) written to path as YAML; returns path."""
     path.write_text(yaml.safe_dump(scene_dict(**sections)))

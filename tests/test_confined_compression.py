@@ -11,6 +11,7 @@ import dolfinx_solver  # noqa: F401
 import numpy as np
 import pytest
 import ufl
+from conftest import lame_from_young
 from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
@@ -22,7 +23,7 @@ from aspiration.solver.newton import NewtonSolver
 from forms.biphasic import Darcy, total_first_piola
 from forms.equilibrium import stress_power
 from forms.kinematics import deformation_gradient, radius
-from forms.neo_hookean import NeoHookean, lame_from_young
+from forms.neo_hookean import NeoHookean
 from meshes import ColumnTags, column
 
 pytestmark = pytest.mark.mpi

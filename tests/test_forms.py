@@ -10,13 +10,14 @@ import dolfinx
 import numpy as np
 import pytest
 import ufl
+from conftest import lame_from_young
 from dolfinx import fem
 from mpi4py import MPI
 
 from aspiration.model.problem import pipette_profile
 from forms.contact import smooth_ramp, smooth_ramp_integral
 from forms.kinematics import deformation_gradient
-from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
+from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean
 from forms.pressure_load import Seal, angle_of_point
 from meshes.pipette import PipetteWall
 

@@ -15,7 +15,7 @@ import dolfinx_solver  # noqa: F401
 import numpy as np
 import pytest
 import ufl
-from conftest import scene_dict
+from conftest import lame_from_young, scene_dict
 from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
@@ -29,7 +29,7 @@ from aspiration.model.scales import Scales
 from aspiration.solver.newton import NewtonSolver
 from forms.equilibrium import mixed_solid_work
 from forms.kinematics import deformation_gradient
-from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean, lame_from_young
+from forms.neo_hookean import VOLUMETRIC_ENERGIES, NeoHookean
 from forms.surface_tension import surface_energy
 from meshes import ShellTags, thick_shell
 
