@@ -64,7 +64,7 @@ def test_time_steps_follow_newton_and_the_error_monitors():
 
 
 def test_a_time_step_respects_the_ramp_cap_the_maximum_and_the_milestone():
-    c = TimeController(TimeSteppingSettings(max_over_relaxation=1.0), time_scale_s=2.0, target_iterations=8)
+    c = TimeController(TimeSteppingSettings(max_over_time_scale=1.0), time_scale_s=2.0, target_iterations=8)
     c.restart(cap=0.05)
     assert c.dt == pytest.approx(0.02)  # 0.01 x 2 s, below the cap
     c.dt = 100.0

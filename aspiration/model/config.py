@@ -406,9 +406,9 @@ class TimeSteppingSettings(Strict):
     the poroelastic time Rp^2 / (H_A k) where that is shorter or there is no relaxation; the step
     also follows the Newton effort and the local error estimates of the history."""
 
-    initial_over_relaxation: Annotated[float, Field(gt=0)] = 0.01
-    min_over_relaxation: Annotated[float, Field(gt=0)] = 1e-7
-    max_over_relaxation: Annotated[float, Field(gt=0)] = 10.0
+    initial_over_time_scale: Annotated[float, Field(gt=0)] = 0.01
+    min_over_time_scale: Annotated[float, Field(gt=0)] = 1e-7
+    max_over_time_scale: Annotated[float, Field(gt=0)] = 10.0
     ramp_steps: Annotated[int, Field(ge=1)] = 4
     # make bench: 4x tighter changes L(t) by less than the contact noise floor (1e-4 creep, 6e-4 biphasic)
     stress_tolerance_over_G: Positive = 4e-3
@@ -417,7 +417,7 @@ class TimeSteppingSettings(Strict):
 
     @model_validator(mode="after")
     def _ordered(self) -> TimeSteppingSettings:
-        names = ("min_over_relaxation", "initial_over_relaxation", "max_over_relaxation")
+        names = ("min_over_time_scale", "initial_over_time_scale", "max_over_time_scale")
         _require_ordered("solver.time_stepping", self, names)
         return self
 

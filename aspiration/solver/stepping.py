@@ -69,12 +69,12 @@ class TimeController:
     def restart(self, cap: float = math.inf) -> None:
         self.cap = cap
         fixed = self.settings.fixed_step_s
-        self.dt = fixed if fixed is not None else min(self.settings.initial_over_relaxation * self.time_scale_s, cap)
+        self.dt = fixed if fixed is not None else min(self.settings.initial_over_time_scale * self.time_scale_s, cap)
 
     def propose(self, remaining: float) -> float:
         if self.settings.fixed_step_s is not None:
             return min(self.dt, remaining)
-        size = min(self.dt, self.cap, self.settings.max_over_relaxation * self.time_scale_s, remaining)
+        size = min(self.dt, self.cap, self.settings.max_over_time_scale * self.time_scale_s, remaining)
         if remaining - size < 0.2 * size:  # no sliver before a milestone
             size = remaining
         return size
@@ -94,7 +94,7 @@ class TimeController:
     def minimum(self) -> float:
         """The smallest step, relative to the time scale or, in a short ramp of a slow
         material (k -> 0), to the ramp's own step."""
-        return self.settings.min_over_relaxation * min(self.time_scale_s, self.cap)
+        return self.settings.min_over_time_scale * min(self.time_scale_s, self.cap)
 
     def failed(self, tried: float) -> None:
         self.dt = 0.5 * tried
