@@ -56,6 +56,8 @@ EXPECTED = {
     "solver.stepping.initial_increment = 0.2",
     "seating_ladder_rising.yaml": "solver.seating.spring_E_per_Rp[1] = 10 is not below the rung before it (0.1)",
     "output_time_zero.yaml": "output.times_s[0] = 0: must be > 0",
+    "least_squares_on_biphasic.yaml": "mesh.volume_least_squares_over_G = 10 weighs the u-p solid's volume "
+    "constraint, and a biphasic cell has none",
 }
 
 

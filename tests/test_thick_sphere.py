@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import dolfinx_solver  # noqa: F401
 
+import basix
 import numpy as np
 import pytest
 import ufl
@@ -23,7 +24,7 @@ from aspiration.model.config import NewtonSettings
 from aspiration.model.problem import taylor_hood_space
 from aspiration.solver.newton import NewtonSolver
 from forms.equilibrium import mixed_solid_work
-from forms.kinematics import deformation_gradient
+from forms.kinematics import deformation_gradient, radius
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import follower_pressure_work
 from meshes import ShellTags, thick_shell
@@ -102,7 +103,7 @@ class Sphere:
         return r[0] / (r[0] - r[1])
 
 
-def build_sphere(element: str) -> Sphere:
+def build_sphere(element: str, least_squares: float = 0.0) -> Sphere:
     shell = thick_shell(A, B, size=SIZE, element=element)
     mesh, tags = shell.mesh, shell.facet_tags
     fdim = mesh.topology.dim - 1
@@ -122,6 +123,9 @@ def build_sphere(element: str) -> Sphere:
     residual = mixed_solid_work(material, F, p, v, q, X) * dx + follower_pressure_work(pressure, F, v, X, N) * ds(
         int(ShellTags.INNER)
     )
+    if least_squares > 0:
+        energy = material.constraint_least_squares(F, p, least_squares) * radius(X) * dx
+        residual += ufl.derivative(energy, w, ufl.TestFunction(W))
 
     def facets(tag):
         return tags.find(int(tag))
@@ -157,8 +161,10 @@ def build_sphere(element: str) -> Sphere:
         identity,
         radial_dof,
         lift,
-        NewtonSolver(residual, w, symmetry, prefix=f"sphere_p_{element}_", settings=SETTINGS),
-        NewtonSolver(residual, w, [*symmetry, inner], prefix=f"sphere_u_{element}_", settings=SETTINGS),
+        NewtonSolver(residual, w, symmetry, prefix=f"sphere_p_{element}_{least_squares:g}_", settings=SETTINGS),
+        NewtonSolver(
+            residual, w, [*symmetry, inner], prefix=f"sphere_u_{element}_{least_squares:g}_", settings=SETTINGS
+        ),
     )
 
 
@@ -210,3 +216,31 @@ def test_displacement_control_traces_the_pressure_maximum(sphere):
     exact_stretch, exact_max = closed_form_maximum()
     assert stretch_max == pytest.approx(exact_stretch, abs=0.01)
     assert pressure_max == pytest.approx(exact_max, rel=1e-2)
+
+
+def largest_volume_error(sphere: Sphere) -> float:
+    """max |J - 1| over the cells' quadrature points, on every rank."""
+    mesh = sphere.w.function_space.mesh
+    u, _ = ufl.split(sphere.w)
+    X = ufl.SpatialCoordinate(mesh)
+    points = basix.make_quadrature(basix.CellType[mesh.topology.cell_name()], METADATA["quadrature_degree"])[0]
+    J = fem.Expression(ufl.det(deformation_gradient(u, X)), points)
+    cells = np.arange(mesh.topology.index_map(mesh.topology.dim).size_local, dtype=np.int32)
+    local = float(np.max(np.abs(J.eval(mesh, cells) - 1))) if cells.size else 0.0
+    return MPI.COMM_WORLD.allreduce(local, op=MPI.MAX)
+
+
+@pytest.mark.parametrize("element", ELEMENTS)
+def test_volume_least_squares_keeps_the_closed_form_and_holds_the_volume(element):
+    """mesh.volume_least_squares_over_G is consistent: with it the sphere still follows the closed
+    form to the same bound, and J strays less from 1 between the pressure's nodes."""
+    P = 0.75
+    errors = {}
+    for weight in (0.0, 10.0):
+        sphere = build_sphere(element, weight)
+        sphere.pressure.value = P
+        report = sphere.pressure_control.solve()
+        assert report.converged, (weight, report)
+        assert closed_form_pressure(sphere.inner_stretch()) / P - 1 == pytest.approx(0, abs=5e-3)
+        errors[weight] = largest_volume_error(sphere)
+    assert errors[10.0] < 0.7 * errors[0.0], errors  # measured: 0.50 on quads, 0.64 on triangles

@@ -357,6 +357,12 @@ class MeshSettings(Strict):
         "0.035 for an elastic or viscoelastic cell with nu > 0.45 (null turns it off)",
     )
     surface_depth_over_Rp: Annotated[float, Field(gt=0)] = 0.1
+    volume_least_squares_over_G: Annotated[float, Field(ge=0, le=100, allow_inf_nan=False)] = Field(
+        0.0,
+        description="weight (units of G) of the pointwise volume constraint's residual squared, added to "
+        "the u-p solid's energy: consistent (zero where J = Jhat(p)), it holds J element by element "
+        "where the P1 pressure does not; 0 = off (docs/robustness.md)",
+    )
 
     @model_validator(mode="after")
     def _band_within_margin(self) -> MeshSettings:
@@ -660,6 +666,16 @@ class Scene(Strict):
                 f"{key} shrinks the cell to {stretch * diameter:.3g} um, no larger than "
                 f"pipette.inner_diameter_um = {self.pipette.inner_diameter_um:g}: use a smaller "
                 "tension or a larger cell"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _least_squares_has_a_constraint(self) -> Scene:
+        weight = self.mesh.volume_least_squares_over_G
+        if weight > 0 and self.material.model == "biphasic":
+            raise ValueError(
+                f"mesh.volume_least_squares_over_G = {weight:g} weighs the u-p solid's volume constraint, "
+                "and a biphasic cell has none (its p is the fluid's): remove it"
             )
         return self
 
