@@ -88,13 +88,6 @@ class MixedSolid(ABC):
         """d(mixed density)/dp = -[(J - 1) + Phi'(p)]: -[(J - 1) + p / kappa] for (S4)."""
         return -(ufl.det(F) - 1) - self._volumetric.compliance(p, self.inverse_bulk_modulus)
 
-    def constraint_least_squares(self, F, p, weight: Scalar) -> ufl.core.expr.Expr:
-        """weight/2 [(J - 1) + Phi'(p)]^2, the pointwise constraint's residual squared. Added to the
-        mixed density it is consistent: it and its variation vanish wherever the constraint holds
-        pointwise, as it does in the continuum. Discretely it penalises the volume change that
-        the P1 pressure does not see between its nodes (a Stokes grad-div term's analogue)."""
-        return weight / 2 * self.pressure_constraint(F, p) ** 2
-
     def compressible_energy(self, F) -> ufl.core.expr.Expr:
         """W as a displacement-only energy, for a solid whose pressure is not an unknown (the
         skeleton of the biphasic mixture, where p is the fluid pressure). Needs 1/kappa > 0."""

@@ -24,7 +24,7 @@ from aspiration.model.config import NewtonSettings
 from aspiration.model.problem import taylor_hood_space
 from aspiration.solver.newton import NewtonSolver
 from forms.equilibrium import mixed_solid_work
-from forms.kinematics import deformation_gradient, radius
+from forms.kinematics import deformation_gradient
 from forms.neo_hookean import NeoHookean
 from forms.pressure_load import follower_pressure_work
 from meshes import ShellTags, thick_shell
@@ -120,12 +120,9 @@ def build_sphere(element: str, least_squares: float = 0.0) -> Sphere:
 
     material = NeoHookean(1.0, 0.0)  # G = 1, 1/kappa = 0: incompressible (S5)
     pressure = fem.Constant(mesh, PETSc.ScalarType(0.0))
-    residual = mixed_solid_work(material, F, p, v, q, X) * dx + follower_pressure_work(pressure, F, v, X, N) * ds(
-        int(ShellTags.INNER)
-    )
-    if least_squares > 0:
-        energy = material.constraint_least_squares(F, p, least_squares) * radius(X) * dx
-        residual += ufl.derivative(energy, w, ufl.TestFunction(W))
+    residual = mixed_solid_work(material, F, p, v, q, X, least_squares) * dx + follower_pressure_work(
+        pressure, F, v, X, N
+    ) * ds(int(ShellTags.INNER))
 
     def facets(tag):
         return tags.find(int(tag))

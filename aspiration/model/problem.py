@@ -212,10 +212,8 @@ def solid_term(parts: Parts, *, fluid: bool) -> ufl.Form:
         if maxwell is not None:
             skeleton = skeleton + maxwell
         return stress_power(total_first_piola(skeleton, F, parts.pressure), v, X) * dx
-    solid = mixed_solid_work(parts.material, F, parts.pressure, v, q, X) * dx
-    weight = parts.scene.mesh.volume_least_squares_over_G
-    if weight > 0:
-        solid += parts.variation(parts.material.constraint_least_squares(F, parts.pressure, weight) * radius(X) * dx)
+    least_squares = parts.scene.mesh.volume_least_squares_over_G
+    solid = mixed_solid_work(parts.material, F, parts.pressure, v, q, X, least_squares) * dx
     if maxwell is not None:
         solid += stress_power(maxwell, v, X) * dx
     return solid
