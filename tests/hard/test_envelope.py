@@ -3,8 +3,9 @@ Dc/Dp = 2, 3, 4 on the study's pipette; suction 140-700 Pa in five pressures, de
 
 A scene docs/robustness.md has reaching 700 Pa must still reach it, with L rising at every
 pressure and the penetration within tolerance. A scene it has stopping must stop with the clean
-one-line report (or reach 700 Pa, then with the same checks). `make test-hard` runs all 45; CI
-runs the five hardest of those that complete, and one soft scene on two ranks against one."""
+one-line report (or reach 700 Pa, then with the same checks). `make test-hard` runs all 45 on
+P2/P1 triangles (the default) and on Q2/Q1 quads, and four scenes on two ranks against one; CI
+runs the five hardest of those that complete on triangles, and one on two ranks."""
 
 from __future__ import annotations
 
@@ -42,43 +43,52 @@ LIMIT_DP_OVER_E = {0.3: 1.050, 0.4: 1.361, 0.45: 1.655, 0.49: 2.10, 0.5: 2.29}  
 # The incompressible one is drawn in along a sawtooth of element snaps: its peaks on the three
 # levels fall by about 2% each (docs/robustness.md), not yet shown to converge.
 SAWTOOTH = {(260.0, 0.5, 10.0)}
+# Q2/Q1 quads (docs/robustness.md, "The same on Q2/Q1 quadrilaterals") meet the same compressible
+# limits, but the six soft incompressible cells stop where their mesh lets them: the stops move
+# with the mesh, and the Dc/Dp 3 and 4 ones stop short of the 700 Pa the triangles reach
+SOFT_INCOMPRESSIBLE = set(itertools.product((260.0,), (0.49, 0.5), (10.0, 15.0, 20.0)))
+REACHES_700_ON = {"triangle": REACHES_700, "quadrilateral": REACHES_700 - SOFT_INCOMPRESSIBLE}
+MODEL_LIMITS_ON = {"triangle": MODEL_LIMITS, "quadrilateral": MODEL_LIMITS - SOFT_INCOMPRESSIBLE}
+FAMILIES = {"triangle": "", "quadrilateral": "-quads"}
 # the softest incompressible cell (the surface layer), one that needs length control, and the
-# smallest cells at the largest L
+# smallest cells at the largest L (triangles)
 CI = {(260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
 
 
-def _param(scene):
+def _param(scene, element):
     E, nu, Dc = scene
-    marks = [pytest.mark.ci] if scene in CI else []
-    return pytest.param(scene, marks=marks, id=f"E{E:.0f}-nu{nu:g}-Dc{Dc:.0f}")
+    marks = [pytest.mark.ci] if scene in CI and element == "triangle" else []
+    return pytest.param(scene, element, marks=marks, id=f"E{E:.0f}-nu{nu:g}-Dc{Dc:.0f}{FAMILIES[element]}")
 
 
-def _scene(E: float, nu: float, Dc: float) -> dict:
+def _scene(E: float, nu: float, Dc: float, element: str = "triangle") -> dict:
     return scene_dict(
         cell__diameter_um=Dc,
         material={"model": "elastic", "youngs_modulus_Pa": E, "poissons_ratio": nu},
         loading__pressures_Pa=PRESSURES_PA,
         output__fields=False,
+        mesh__element=element,
     )
 
 
 @pytest.mark.hard
-@pytest.mark.parametrize("scene", [_param(s) for s in SCENES])
-def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
-    result = run_scene(parse_scene(_scene(*scene)), tmp_path)
-    print(f"\nENVELOPE {scene}: {result.status}, {len(result.states)} states; {result.message}")
+@pytest.mark.parametrize(("scene", "element"), [_param(s, e) for e in FAMILIES for s in SCENES])
+def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, element, tmp_path):
+    result = run_scene(parse_scene(_scene(*scene, element)), tmp_path)
+    print(f"\nENVELOPE {scene} {element}: {result.status}, {len(result.states)} states; {result.message}")
     if result.status != "completed":
-        assert scene not in REACHES_700, result.message
+        assert scene not in REACHES_700_ON[element], result.message
         check_clean_stop(result, tmp_path)
-        if scene in SAWTOOTH:
+        limits = MODEL_LIMITS_ON[element]
+        if scene in SAWTOOTH and element == "triangle":
             assert "so it is the model's" in result.message or "it is the mesh's" in result.message, result.message
         else:
-            assert ("so it is the model's" in result.message) == (scene in MODEL_LIMITS), result.message
+            assert ("so it is the model's" in result.message) == (scene in limits), result.message
         E, nu, _ = scene
-        if scene in MODEL_LIMITS:  # past the peak suction the tangent has lost its stability, but nu 0.5
+        if scene in limits:  # past the peak suction the tangent has lost its stability, but nu 0.5
             said = "the tangent has 1 unstable mode" if nu < 0.5 else "the tangent "  # is drawn in on a sawtooth
             assert said in result.message, result.message
-        assert result.mesh_check[-1].reached_Pa / E == pytest.approx(LIMIT_DP_OVER_E[nu], rel=0.01)
+            assert result.mesh_check[-1].reached_Pa / E == pytest.approx(LIMIT_DP_OVER_E[nu], rel=0.01)
         return
     requested = [s.length for s in result.states if s.requested]
     assert len(requested) == 1 + len(PRESSURES_PA)
@@ -89,15 +99,25 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, tmp_path):
     assert max(s.contact_reach for s in result.states) <= band - BAND_EDGE_OVER_RP, result.message
 
 
+# on two ranks: the one that needs length control (in CI), an incompressible small cell, the
+# compressible small cell at the largest L, and a soft incompressible cell with the surface layer
+ON_TWO_RANKS = [
+    pytest.param((260.0, 0.45, 15.0), marks=pytest.mark.ci, id="E260-nu0.45-Dc15"),
+    pytest.param((480.0, 0.5, 10.0), id="E480-nu0.5-Dc10"),
+    pytest.param((700.0, 0.3, 10.0), id="E700-nu0.3-Dc10"),
+    pytest.param((260.0, 0.5, 20.0), id="E260-nu0.5-Dc20"),
+]
+
+
 @pytest.mark.hard
-@pytest.mark.ci
 @pytest.mark.mpi
-def test_a_soft_envelope_scene_on_two_ranks_matches_one():
-    """E 260 Pa, nu 0.45, Dc/Dp 3 takes length control to 700 Pa: distributed, every requested L
-    is the one a single rank gets (`make test` runs it under mpirun -n 2)."""
+@pytest.mark.parametrize("scene", ON_TWO_RANKS)
+def test_an_envelope_scene_on_two_ranks_matches_one(scene):
+    """Distributed, every requested L is the one a single rank gets, on the same mesh (`make
+    test` runs the CI one under mpirun -n 2, `make test-hard` all of them)."""
     if MPI.COMM_WORLD.size == 1:
         pytest.skip("compares a distributed run with a serial one: run under mpirun")
-    data = _scene(260.0, 0.45, 15.0)
+    data = _scene(*scene)
     parallel, serial = (solve(parse_scene(data), comm) for comm in (MPI.COMM_WORLD, MPI.COMM_SELF))
     assert parallel.completed and serial.completed, (parallel.message, serial.message)
     lengths = [[s.length for s in run.requested] for run in (parallel, serial)]
