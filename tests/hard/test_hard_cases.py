@@ -1,6 +1,7 @@
 """The hard cases. Each either converges and passes physical checks, or stops with one line
 naming the state it reached and keeps every finished state on disk. docs/robustness.md records
-how far each gets. `make test-hard` runs them all; CI runs the ones marked `ci`."""
+how far each gets. `make test-hard` runs them all, on P2/P1 triangles (the default) and on Q2/Q1
+quads; CI runs the ones marked `ci`, on triangles."""
 
 from __future__ import annotations
 
@@ -94,8 +95,12 @@ CI = {
 }
 
 
-def _param(name):
-    return pytest.param(name, marks=[pytest.mark.ci] if name in CI else [], id=name.replace(" ", "_"))
+FAMILIES = {"triangle": "", "quadrilateral": "-quads"}
+
+
+def _param(name, element):
+    marks = [pytest.mark.ci] if name in CI and element == "triangle" else []
+    return pytest.param(name, element, marks=marks, id=name.replace(" ", "_") + FAMILIES[element])
 
 
 def rows(directory):
@@ -127,15 +132,15 @@ def check_clean_stop(result, directory):
 
 
 @pytest.mark.hard
-@pytest.mark.parametrize("name", [_param(n) for n in CASES])
-def test_hard_case_converges_or_stops_cleanly(name, tmp_path, record_property):
+@pytest.mark.parametrize(("name", "element"), [_param(n, e) for e in FAMILIES for n in CASES])
+def test_hard_case_converges_or_stops_cleanly(name, element, tmp_path, record_property):
     changes = CASES[name]
-    data = scene_dict(**{"output__fields": False, **changes})
+    data = scene_dict(**{"output__fields": False, "mesh__element": element, **changes})
     scene = parse_scene(data)
     result = run_scene(scene, tmp_path)
     reached = max((s.length for s in result.states), default=0.0)
     record_property("outcome", f"{result.status}: max L/Rp = {reached:.3f}; {result.message}")
-    print(f"\nHARD {name}: {result.status}, max L/Rp = {reached:.3f}, states = {len(result.states)}; {result.message}")
+    print(f"\nHARD {name} {element}: {result.status}, max L/Rp = {reached:.3f}, states = {len(result.states)}; {result.message}")
     max_penetration = MAX_PENETRATION_OF.get(name, MAX_PENETRATION)
     if result.status == "completed":
         check_physics(result.states, changes.get("loading__protocol"), max_penetration)
