@@ -140,7 +140,8 @@ def test_hard_case_converges_or_stops_cleanly(name, element, tmp_path, record_pr
     result = run_scene(scene, tmp_path)
     reached = max((s.length for s in result.states), default=0.0)
     record_property("outcome", f"{result.status}: max L/Rp = {reached:.3f}; {result.message}")
-    print(f"\nHARD {name} {element}: {result.status}, max L/Rp = {reached:.3f}, states = {len(result.states)}; {result.message}")
+    states = len(result.states)
+    print(f"\nHARD {name} {element}: {result.status}, max L/Rp = {reached:.3f}, states = {states}; {result.message}")
     max_penetration = MAX_PENETRATION_OF.get(name, MAX_PENETRATION)
     if result.status == "completed":
         check_physics(result.states, changes.get("loading__protocol"), max_penetration)
