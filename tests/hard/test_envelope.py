@@ -4,7 +4,7 @@ Dc/Dp = 2, 3, 4 on the study's pipette; suction 140-700 Pa in five pressures, de
 A scene docs/robustness.md has reaching 700 Pa must still reach it, with L rising at every
 pressure and the penetration within tolerance. A scene it has stopping must stop with the clean
 one-line report (or reach 700 Pa, then with the same checks). `make test-hard` runs all 45 on
-P2/P1 triangles (the default) and on Q2/Q1 quads, and four scenes on two ranks against one; CI
+P2/P1 triangles (the default) and on Q2/Q1 quads, and six scenes on two ranks against one; CI
 runs the five hardest of those that complete on triangles, and one on two ranks."""
 
 from __future__ import annotations
@@ -100,12 +100,15 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, element, tmp_path
 
 
 # on two ranks: the one that needs length control (in CI), an incompressible small cell, the
-# compressible small cell at the largest L, and a soft incompressible cell with the surface layer
+# compressible small cell at the largest L, a soft incompressible cell with the surface layer,
+# and two of them on quads
 ON_TWO_RANKS = [
-    pytest.param((260.0, 0.45, 15.0), marks=pytest.mark.ci, id="E260-nu0.45-Dc15"),
-    pytest.param((480.0, 0.5, 10.0), id="E480-nu0.5-Dc10"),
-    pytest.param((700.0, 0.3, 10.0), id="E700-nu0.3-Dc10"),
-    pytest.param((260.0, 0.5, 20.0), id="E260-nu0.5-Dc20"),
+    pytest.param((260.0, 0.45, 15.0, "triangle"), marks=pytest.mark.ci, id="E260-nu0.45-Dc15"),
+    pytest.param((480.0, 0.5, 10.0, "triangle"), id="E480-nu0.5-Dc10"),
+    pytest.param((700.0, 0.3, 10.0, "triangle"), id="E700-nu0.3-Dc10"),
+    pytest.param((260.0, 0.5, 20.0, "triangle"), id="E260-nu0.5-Dc20"),
+    pytest.param((480.0, 0.5, 10.0, "quadrilateral"), id="E480-nu0.5-Dc10-quads"),
+    pytest.param((700.0, 0.3, 10.0, "quadrilateral"), id="E700-nu0.3-Dc10-quads"),
 ]
 
 
