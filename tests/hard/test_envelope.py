@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import scene_dict
 from mpi4py import MPI
-from test_hard_cases import MAX_PENETRATION, check_clean_stop
+from test_hard_cases import FAMILIES, MAX_PENETRATION, check_clean_stop
 
 from aspiration.api import solve
 from aspiration.model.config import parse_scene
@@ -49,16 +49,18 @@ SAWTOOTH = {(260.0, 0.5, 10.0)}
 SOFT_INCOMPRESSIBLE = set(itertools.product((260.0,), (0.49, 0.5), (10.0, 15.0, 20.0)))
 REACHES_700_ON = {"triangle": REACHES_700, "quadrilateral": REACHES_700 - SOFT_INCOMPRESSIBLE}
 MODEL_LIMITS_ON = {"triangle": MODEL_LIMITS, "quadrilateral": MODEL_LIMITS - SOFT_INCOMPRESSIBLE}
-FAMILIES = {"triangle": "", "quadrilateral": "-quads"}
 # the softest incompressible cell (the surface layer), one that needs length control, and the
 # smallest cells at the largest L (triangles)
 CI = {(260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
 
 
+def _id(E: float, nu: float, Dc: float, element: str = "triangle") -> str:
+    return f"E{E:.0f}-nu{nu:g}-Dc{Dc:.0f}{FAMILIES[element]}"
+
+
 def _param(scene, element):
-    E, nu, Dc = scene
     marks = [pytest.mark.ci] if scene in CI and element == "triangle" else []
-    return pytest.param(scene, element, marks=marks, id=f"E{E:.0f}-nu{nu:g}-Dc{Dc:.0f}{FAMILIES[element]}")
+    return pytest.param(scene, element, marks=marks, id=_id(*scene, element))
 
 
 def _scene(E: float, nu: float, Dc: float, element: str = "triangle") -> dict:
@@ -102,13 +104,17 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, element, tmp_path
 # on two ranks: the one that needs length control (in CI), an incompressible small cell, the
 # compressible small cell at the largest L, a soft incompressible cell with the surface layer,
 # and two of them on quads
+TWO_RANKS_CI = (260.0, 0.45, 15.0, "triangle")
 ON_TWO_RANKS = [
-    pytest.param((260.0, 0.45, 15.0, "triangle"), marks=pytest.mark.ci, id="E260-nu0.45-Dc15"),
-    pytest.param((480.0, 0.5, 10.0, "triangle"), id="E480-nu0.5-Dc10"),
-    pytest.param((700.0, 0.3, 10.0, "triangle"), id="E700-nu0.3-Dc10"),
-    pytest.param((260.0, 0.5, 20.0, "triangle"), id="E260-nu0.5-Dc20"),
-    pytest.param((480.0, 0.5, 10.0, "quadrilateral"), id="E480-nu0.5-Dc10-quads"),
-    pytest.param((700.0, 0.3, 10.0, "quadrilateral"), id="E700-nu0.3-Dc10-quads"),
+    pytest.param(scene, marks=[pytest.mark.ci] if scene == TWO_RANKS_CI else [], id=_id(*scene))
+    for scene in (
+        TWO_RANKS_CI,
+        (480.0, 0.5, 10.0, "triangle"),
+        (700.0, 0.3, 10.0, "triangle"),
+        (260.0, 0.5, 20.0, "triangle"),
+        (480.0, 0.5, 10.0, "quadrilateral"),
+        (700.0, 0.3, 10.0, "quadrilateral"),
+    )
 ]
 
 
