@@ -40,7 +40,8 @@ class SlidingCorrection:
         contact = problem.contact
         x = problem.current_position
         gap = contact.profile.gap(x)
-        # grad_x g by the chain rule (a ufl.variable would give every build its own signature)
+        # grad_x g by the chain rule: an Expression's JIT signature, unlike a form's, keeps a
+        # ufl.variable's process-wide label count, so every build would compile anew
         normal = ufl.inv(ufl.grad(x)).T * ufl.grad(gap)
         onset = contact.smoothing / contact.penalty  # the penetration where the penalty is fully stiff
         sampled = ufl.as_vector([gap, normal[0], normal[1], onset])
