@@ -5,7 +5,7 @@ set -u
 ok() { "$1" -c 'import sys; sys.exit(0 if sys.version_info >= (3, 12) else 1)' 2>/dev/null; }
 candidates=()
 [ -n "${PYTHON:-}" ] && candidates+=("$PYTHON")
-for name in python3.14 python3.13 python3.12; do
+for name in python3.13 python3.12; do  # the versions requirements.lock is tested on
   command -v "$name" >/dev/null 2>&1 && candidates+=("$(command -v "$name")")
 done
 for dir in "${PYENV_ROOT:-$HOME/.pyenv}"/versions/3.1[2-9]*; do

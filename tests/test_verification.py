@@ -67,7 +67,7 @@ def _solved(pressures_Pa, **changes):
 
 def test_one_step_and_five_agree():
     """L depends on the load only: 362 Pa in one step and in five agree to 1e-6 relative
-    (measured 4e-13)."""
+    (measured: identical to the last bit on this build)."""
     one = _solved([362.0]).states[-1].length
     five = _solved([72.4, 144.8, 217.2, 289.6, 362.0]).states[-1].length
     assert abs(one - five) < 1e-6 * five
