@@ -97,7 +97,7 @@ def test_a_completed_run_whose_contact_reached_the_end_of_its_band_is_repeated_o
 
 def test_a_completed_run_whose_wider_band_stops_is_refined_on_that_band_and_says_so():
     """Complete on the 1 Rp band past its end, stopped on 2.5 Rp at the same sizes, complete on
-    2.5 Rp refined once (the large aspiration at nu 0.5 once took this path)."""
+    2.5 Rp refined once."""
     scene = parse_scene(scene_dict())
     check = MeshCheck(levels=2)
     check.record(Attempt(0, 0.07, 1.0, "completed", 1296.0, 2.6104, 1.01))
