@@ -50,17 +50,23 @@ SOFT_INCOMPRESSIBLE = set(itertools.product((260.0,), (0.49, 0.5), (10.0, 15.0, 
 REACHES_700_ON = {"triangle": REACHES_700, "quadrilateral": REACHES_700 - SOFT_INCOMPRESSIBLE}
 MODEL_LIMITS_ON = {"triangle": MODEL_LIMITS, "quadrilateral": MODEL_LIMITS - SOFT_INCOMPRESSIBLE}
 # the softest incompressible cell (the surface layer), one that needs length control, and the
-# smallest cells at the largest L (triangles)
-CI = {(260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0)}
+# smallest cells at the largest L, all on triangles; keyed (E, nu, Dc, element) as TWO_RANKS_CI is
+CI = {
+    (*scene, "triangle")
+    for scene in ((260.0, 0.5, 15.0), (260.0, 0.45, 15.0), (700.0, 0.3, 10.0), (480.0, 0.45, 10.0), (480.0, 0.5, 10.0))
+}
 
 
 def _id(E: float, nu: float, Dc: float, element: str = "triangle") -> str:
     return f"E{E:.0f}-nu{nu:g}-Dc{Dc:.0f}{FAMILIES[element]}"
 
 
+def _ci_marks(key: tuple, ci: set) -> list:
+    return [pytest.mark.ci] if key in ci else []
+
+
 def _param(scene, element):
-    marks = [pytest.mark.ci] if scene in CI and element == "triangle" else []
-    return pytest.param(scene, element, marks=marks, id=_id(*scene, element))
+    return pytest.param(scene, element, marks=_ci_marks((*scene, element), CI), id=_id(*scene, element))
 
 
 def _scene(E: float, nu: float, Dc: float, element: str = "triangle") -> dict:
@@ -104,11 +110,11 @@ def test_envelope_scene_reaches_700_Pa_or_stops_cleanly(scene, element, tmp_path
 # on two ranks: the one that needs length control (in CI), an incompressible small cell, the
 # compressible small cell at the largest L, a soft incompressible cell with the surface layer,
 # and two of them on quads
-TWO_RANKS_CI = (260.0, 0.45, 15.0, "triangle")
+TWO_RANKS_CI = {(260.0, 0.45, 15.0, "triangle")}
 ON_TWO_RANKS = [
-    pytest.param(scene, marks=[pytest.mark.ci] if scene == TWO_RANKS_CI else [], id=_id(*scene))
+    pytest.param(scene, marks=_ci_marks(scene, TWO_RANKS_CI), id=_id(*scene))
     for scene in (
-        TWO_RANKS_CI,
+        *TWO_RANKS_CI,
         (480.0, 0.5, 10.0, "triangle"),
         (700.0, 0.3, 10.0, "triangle"),
         (260.0, 0.5, 20.0, "triangle"),
