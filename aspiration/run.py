@@ -13,6 +13,7 @@ import dolfinx_solver  # noqa: F401
 
 import ufl
 from dolfinx import fem
+from dolfinx.mesh import Mesh
 from mpi4py import MPI
 
 from aspiration import mesh_check
@@ -217,42 +218,10 @@ def _solve_and_write(
         timings["jit_s"],
     )
 
-    csv_log = CsvLog(out / "aspiration.csv", comm)
-    field_log = FieldLog(out / "fields.xdmf", simulation.geometry.mesh, fields, scales.length_um) if fields else None
-    states: list[State] = []
-    written_steps: set[int] = set()
-    io_seconds = 0.0
-
-    def write_fields(state: State) -> None:
-        """XDMF time: protocol time, or for equilibria k for the k-th requested state (0 the tare)
-        and k + 0.5 for a continuation state after it (the last one of a run cut short)."""
-        requested = sum(s.requested for s in states if s.step <= state.step) - 1
-        field_log.write(state.time if state.time is not None else requested + (0.0 if state.requested else 0.5))
-        written_steps.add(state.step)
-
-    def on_state(state: State) -> None:
-        nonlocal io_seconds
-        t = time.perf_counter()
-        states.append(state)
-        csv_log.write(state_row(state, scales))
-        if field_log is not None and state.requested:
-            write_fields(state)
-        io_seconds += time.perf_counter() - t
-        when = f"t = {state.time:8.3f} s  " if state.time is not None else ""
-        log.info(
-            "%sdp = %7.2f Pa  L/Rp = %.5f  Newton %2d  %s%s",
-            when,
-            scales.to_Pa(state.suction),
-            state.length,
-            state.iterations,
-            progress.line(state),
-            "  *" if state.requested else "",
-        )
-
-    progress = Progress(scene, scales)
-    result = RunResult(scene, states, timings, counts=counts)
+    recorder = StateRecorder(scene, scales, out, comm, simulation.geometry.mesh, fields)
+    result = RunResult(scene, recorder.states, timings, counts=counts)
     try:
-        solution = simulation.solve(on_state)
+        solution = simulation.solve(recorder)
     except Exception as exc:  # a bug or a library error: say so in the summary, then propagate
         result.status, result.message = "error", f"{type(exc).__name__}: {exc}"
         raise
@@ -260,21 +229,73 @@ def _solve_and_write(
         result.status, result.message, result.markers = solution.status, solution.message, solution.markers
         result.capped = solution.capped
         _record_attempt(result, scales, check)
-        # failed or stopped between states: the fields are those of the last state
-        if field_log is not None and solution.fields_are_last_state and states and states[-1].step not in written_steps:
-            write_fields(states[-1])  # what the run reached, for ParaView and the plots
+        if solution.fields_are_last_state:  # failed or stopped between states
+            recorder.write_last_state()  # what the run reached, for ParaView and the plots
     finally:
-        timings["solve_s"] = timings.get("solve_s", 0.0) - io_seconds
-        timings["io_s"] = io_seconds
-        csv_log.close()
-        if field_log is not None:
-            field_log.close()
+        recorder.close()
+        timings["solve_s"] = timings.get("solve_s", 0.0) - recorder.io_seconds
+        timings["io_s"] = recorder.io_seconds
         result.warnings = tally.as_list()
-        result.field_times = field_log.written if field_log is not None else []
+        result.field_times = recorder.field_times
         write_json(out / "summary.json", summary(result, scales, eq), comm)
     if result.status == "interrupted":
         raise KeyboardInterrupt(result.message)  # the CLI's exit code 130, after the summary is written
     return result
+
+
+class StateRecorder:
+    """Called with each state as it is computed: writes its CSV row, the fields of a requested
+    state, and a progress line, and times the writing."""
+
+    def __init__(self, scene: Scene, scales: Scales, out: Path, comm: MPI.Comm, mesh: Mesh, fields: list[OutputField]):
+        self.states: list[State] = []
+        self.io_seconds = 0.0
+        self._scales = scales
+        self._progress = Progress(scene, scales)
+        self._csv = CsvLog(out / "aspiration.csv", comm)
+        self._fields = FieldLog(out / "fields.xdmf", mesh, fields, scales.length_um) if fields else None
+        self._written_steps: set[int] = set()
+
+    def __call__(self, state: State) -> None:
+        t = time.perf_counter()
+        self.states.append(state)
+        self._csv.write(state_row(state, self._scales))
+        if state.requested:
+            self._write_fields(state)
+        self.io_seconds += time.perf_counter() - t
+        when = f"t = {state.time:8.3f} s  " if state.time is not None else ""
+        log.info(
+            "%sdp = %7.2f Pa  L/Rp = %.5f  Newton %2d  %s%s",
+            when,
+            self._scales.to_Pa(state.suction),
+            state.length,
+            state.iterations,
+            self._progress.line(state),
+            "  *" if state.requested else "",
+        )
+
+    def write_last_state(self) -> None:
+        """The fields of the last state, unless they are written already."""
+        if self.states and self.states[-1].step not in self._written_steps:
+            self._write_fields(self.states[-1])
+
+    def _write_fields(self, state: State) -> None:
+        """XDMF time: protocol time, or for equilibria k for the k-th requested state (0 the tare)
+        and k + 0.5 for a continuation state after it (the last one of a run cut short)."""
+        if self._fields is None:
+            return
+        requested = sum(s.requested for s in self.states if s.step <= state.step) - 1
+        self._fields.write(state.time if state.time is not None else requested + (0.0 if state.requested else 0.5))
+        self._written_steps.add(state.step)
+
+    @property
+    def field_times(self) -> list[float]:
+        return self._fields.written if self._fields is not None else []
+
+    def close(self) -> None:
+        self._csv.close()
+        if self._fields is not None:
+            self._fields.close()
 
 
 class Progress:
