@@ -477,9 +477,7 @@ def _draw(
     instead. matplotlib lays out the panels, the axes in um, the wall, the outline and the colour
     bar in either case: VTK's own 2D axes (cube axes) label only some subplots, at unround ticks."""
     from matplotlib.cm import ScalarMappable
-    from matplotlib.collections import LineCollection
-    from matplotlib.colors import ListedColormap, Normalize
-    from matplotlib.patches import Polygon
+    from matplotlib.colors import Normalize
 
     r0, r1, z0, z1 = limits
     clim, cmap = (scale.low, scale.high), scale.cmap
@@ -501,44 +499,8 @@ def _draw(
         if images is not None:
             ax.imshow(images[i], extent=(r0, r1, z0, z1), origin="upper", interpolation="antialiased", zorder=1)
         else:
-            import matplotlib.tri as mtri
-
-            sub = panel.cells[:, np.array(SUBTRIANGLES[topology])].reshape(-1, 3)
-            mesh = mtri.Triangulation(panel.points[:, 0], panel.points[:, 1], sub)
-            if choice.on_surface:
-                ax.tripcolor(mesh, facecolors=np.zeros(len(sub)), cmap=ListedColormap([CELL_GREY]), zorder=1)
-            else:
-                ax.tripcolor(
-                    mesh,
-                    np.nan_to_num(panel.values, nan=clim[0]),
-                    shading="gouraud",
-                    cmap=cmap,
-                    vmin=clim[0],
-                    vmax=clim[1],
-                    rasterized=True,
-                    zorder=1,
-                )
-        segments, values = _outline(panel, topology)
-        if choice.on_surface:  # above the wall: that is where the contact is
-            ax.add_collection(
-                LineCollection(
-                    segments, array=values, cmap=cmap, norm=Normalize(*clim), lw=3.5, capstyle="round", zorder=4
-                )
-            )
-        else:
-            ax.add_collection(LineCollection(segments, colors="black", lw=0.8, zorder=2))
-        for side in (1.0, -1.0):
-            ax.add_patch(
-                Polygon(
-                    np.column_stack([side * wall[:, 0], wall[:, 1]]),
-                    closed=True,
-                    zorder=3,
-                    facecolor="#b4b4b4",
-                    edgecolor="black",
-                    lw=1.0,
-                )
-            )
-        ax.axvline(0.0, color="0.35", lw=0.6, ls=(0, (6, 4)), zorder=2)
+            _tripcolor(ax, panel, topology, choice, clim, cmap)
+        _outline_and_wall(ax, panel, topology, wall, choice, clim, cmap)
         ax.set(xlim=(r0, r1), ylim=(z0, z1), aspect="equal", xlabel="r (µm)")
         ax.set_title(panel.title, fontsize=9)
     axes[0, 0].set_ylabel("z (µm)")
@@ -553,6 +515,41 @@ def _draw(
         fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=150)
     plt.close(fig)
+
+
+def _tripcolor(ax, panel: _Panel, topology: str, choice: FieldChoice, clim, cmap) -> None:
+    """matplotlib's picture of the cells, from their straight sub-triangles."""
+    import matplotlib.tri as mtri
+    from matplotlib.colors import ListedColormap
+
+    sub = panel.cells[:, np.array(SUBTRIANGLES[topology])].reshape(-1, 3)
+    mesh = mtri.Triangulation(panel.points[:, 0], panel.points[:, 1], sub)
+    if choice.on_surface:
+        ax.tripcolor(mesh, facecolors=np.zeros(len(sub)), cmap=ListedColormap([CELL_GREY]), zorder=1)
+    else:
+        values = np.nan_to_num(panel.values, nan=clim[0])
+        ax.tripcolor(mesh, values, shading="gouraud", cmap=cmap, vmin=clim[0], vmax=clim[1], rasterized=True, zorder=1)
+
+
+def _outline_and_wall(ax, panel: _Panel, topology: str, wall: np.ndarray, choice: FieldChoice, clim, cmap) -> None:
+    """The cell's outline (coloured by a surface field, drawn above the wall where the contact
+    is), both halves of the pipette wall and the axis."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+    from matplotlib.patches import Polygon
+
+    segments, values = _outline(panel, topology)
+    if choice.on_surface:
+        outline = LineCollection(
+            segments, array=values, cmap=cmap, norm=Normalize(*clim), lw=3.5, capstyle="round", zorder=4
+        )
+    else:
+        outline = LineCollection(segments, colors="black", lw=0.8, zorder=2)
+    ax.add_collection(outline)
+    for side in (1.0, -1.0):
+        polygon = np.column_stack([side * wall[:, 0], wall[:, 1]])
+        ax.add_patch(Polygon(polygon, closed=True, zorder=3, facecolor="#b4b4b4", edgecolor="black", lw=1.0))
+    ax.axvline(0.0, color="0.35", lw=0.6, ls=(0, (6, 4)), zorder=2)
 
 
 def _outline(panel: _Panel, topology: str, pieces: int = 8) -> tuple[np.ndarray, np.ndarray]:
