@@ -49,7 +49,7 @@ def main(args: argparse.Namespace) -> int:
         return report_error("interrupted: nothing was written", EXIT_INTERRUPTED)
     classic = classic_estimates(scene, data)
     write_outputs(out, result, classic, comm)
-    _report(result, classic, out)
+    _report(result, out)
     return (
         EXIT_OK
         if result.limit is None
@@ -70,7 +70,7 @@ def _inputs(args: argparse.Namespace) -> tuple[Scene, Measured, Path]:
     return scene, data, out
 
 
-def _report(result: FitResult, classic: dict, out: Path) -> None:
+def _report(result: FitResult, out: Path) -> None:
     Rp = result.scene.pipette.inner_radius_um
     lines = [f"{n} = {result.fit.values[n]:.5g} +- {result.fit.stderr[n]:.2g}" for n in result.fit.stderr]
     sigma = scatter(result.fit.residuals, len(result.fit.stderr)) * Rp

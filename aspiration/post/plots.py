@@ -51,7 +51,7 @@ def plot_length(directory: Path, out: Path | None = None, results: tuple[dict, d
     ax.plot(x, L, "-", lw=0.8, color="C0", label="finite elements")
     ax.plot(x[requested], L[requested], "o", ms=4.5, color="C0", label="requested states")
     if scene is not None:
-        for n, (xs, Ls, style, label) in enumerate(_half_space_curves(scene, x), 1):
+        for n, (xs, Ls, style, label) in enumerate(_half_space_curves(scene), 1):
             ax.plot(xs, Ls, style, lw=1.2, color=f"C{n}", label=label)
         if scene.material.model == "biphasic":
             linear = 0.1 * scene.material.drainage_time_s(scene.pipette.inner_radius_um)
@@ -69,7 +69,7 @@ def plot_length(directory: Path, out: Path | None = None, results: tuple[dict, d
     return path
 
 
-def _half_space_curves(scene, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, str, str]]:
+def _half_space_curves(scene) -> list[tuple[np.ndarray, np.ndarray, str, str]]:
     """(x, L/Rp, line style, label) of the half-space formulas for this run's material, L from
     the tare as in the run."""
     m, loading, phi = scene.material, scene.loading, f"Φ = {WALL_FACTOR:g}"
