@@ -40,7 +40,7 @@ class RunResult:
     markers: list = field(default_factory=list)  # (label, State) at protocol segment ends
     warnings: list[dict] = field(default_factory=list)  # {message, count}: what the run warned about
     field_times: list[float] = field(default_factory=list)  # the times of fields.xdmf and fields.pvd, in order
-    mesh_check: list = field(default_factory=list)  # mesh_check.Attempt per mesh level, where the run stopped
+    mesh_check: list = field(default_factory=list)  # mesh_check.Attempt of each attempt, the result's last
     capped: bool = False  # failed at solver.stepping.max_states (not repeated on a finer mesh)
 
     @property
@@ -49,8 +49,9 @@ class RunResult:
 
 
 def output_fields(problem: AspirationProblem, eq: Equilibrium, scales: Scales) -> list[OutputField]:
-    """Displacement, pressure, contact pressure and Cauchy stress (and for viscoelastic scenes
-    its elastic and Maxwell parts), in um and Pa."""
+    """Displacement, pressure (the fluid's in a biphasic cell), contact pressure and Cauchy
+    stress; its elastic and Maxwell parts where the solid has a Maxwell mode; the Darcy flux and
+    the volume ratio J in a biphasic cell. In um, Pa and um/s."""
     mesh = problem.geometry.mesh
 
     def space(shape=()):
@@ -123,7 +124,7 @@ class OutputExists(FileExistsError):
 
 
 RESULT_FILES = ("aspiration.csv", "summary.json", "fields.xdmf", "fields.pvd")
-ATTEMPTS = "attempts"  # the stopped attempts of the mesh check, one directory each
+ATTEMPTS = "attempts"  # the mesh check's earlier attempts, one directory each
 
 
 def run_scene(
@@ -178,8 +179,9 @@ def _check_stops(scene: Scene, out: Path, comm: MPI.Comm, jit_options: dict | No
 
 
 def _keep_attempt(out: Path, attempt: mesh_check.Attempt, band_over_Rp: float, comm: MPI.Comm) -> None:
-    """Move a stopped attempt's results into attempts/mouth-<size>Rp/ (-band-<band>Rp where the
-    check widened the scene's band; the outline stays)."""
+    """Move an earlier attempt's results (it stopped, or its contact outgrew the band) into
+    attempts/mouth-<size>Rp/ (-band-<band>Rp where the check widened the scene's band; the
+    outline stays)."""
     comm.barrier()
     if comm.rank == 0:
         kept = out / ATTEMPTS / attempt.directory(band_over_Rp)

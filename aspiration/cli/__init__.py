@@ -184,8 +184,8 @@ def _run(scene, out: Path, plot: bool = False, force: bool = False) -> int:
     final = result.states[-1]
     when = f"t = {final.time:g} s" if final.time is not None else f"{scene.loading.pressures_Pa[-1]:g} Pa"
     say(f"done: L/Rp = {final.length:.5f} at {when}; results in {out}")
-    if result.mesh_check:  # completed on a refined mesh: say so, and where the stopped attempts are
-        say(f"{result.message} (the stopped attempts are in {out / ATTEMPTS})")
+    if result.mesh_check:  # completed after a repeat (finer sizes or a wider band): where the earlier attempts are
+        say(f"{result.message} (the earlier attempts are in {out / ATTEMPTS})")
     return EXIT_OK
 
 
