@@ -255,9 +255,17 @@ class Ramp(Strict):
     ramp_to_Pa: NonNegative
     over_s: NonNegative
 
+    @property
+    def duration_s(self) -> float:
+        return self.over_s
+
 
 class Hold(Strict):
     hold_s: Positive
+
+    @property
+    def duration_s(self) -> float:
+        return self.hold_s
 
 
 def _segment_kind(value: Any) -> str | None:
@@ -315,16 +323,15 @@ class Loading(Strict):
 
     @property
     def duration_s(self) -> float:
-        return sum(seg.over_s if isinstance(seg, Ramp) else seg.hold_s for seg in self.protocol or [])
+        return sum(segment.duration_s for segment in self.protocol or [])
 
     def suction_history(self) -> tuple[list[float], list[float]]:
         """The protocol's corners: times (s) and total suctions (Pa), from the tare at time 0;
         a step (over_s: 0) is two corners at one time."""
         times, suctions = [0.0], [self.tare_pressure_Pa]
         for segment in self.protocol or []:
-            ramp = isinstance(segment, Ramp)
-            times.append(times[-1] + (segment.over_s if ramp else segment.hold_s))
-            suctions.append(segment.ramp_to_Pa if ramp else suctions[-1])
+            times.append(times[-1] + segment.duration_s)
+            suctions.append(segment.ramp_to_Pa if isinstance(segment, Ramp) else suctions[-1])
         return times, suctions
 
 

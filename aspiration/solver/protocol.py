@@ -44,7 +44,7 @@ def follow_protocol(run: AspirationRun) -> None:
             _jump(run, sc.stress(segment.ramp_to_Pa))
             extra = sc.stress(segment.ramp_to_Pa) - tare
         else:
-            start, duration = run.time, (segment.over_s if isinstance(segment, Ramp) else segment.hold_s)
+            start, duration = run.time, segment.duration_s
             end_extra = sc.stress(segment.ramp_to_Pa) - tare if isinstance(segment, Ramp) else extra
             rate = (end_extra - extra) / duration
             cap = math.inf

@@ -38,7 +38,6 @@ from aspiration.api import Simulation
 from aspiration.io.outputs import directory_problem, rounded
 from aspiration.model.config import (
     ConfigError,
-    Ramp,
     Scene,
     Strict,
     describe_error,
@@ -259,10 +258,7 @@ def requested_labels(scene: Scene) -> list[str]:
     loading = scene.loading
     if loading.protocol is None:
         return [f"{p:g}Pa" for p in loading.pressures_Pa]
-    ends, t = [], 0.0
-    for segment in loading.protocol:
-        t += segment.over_s if isinstance(segment, Ramp) else segment.hold_s
-        ends.append(t)
+    ends = loading.suction_history()[0][1:]
     return [f"{t:g}s" for t in sorted(set(ends) | set(scene.output.times_s or []))]
 
 
