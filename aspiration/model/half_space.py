@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 WALL_FACTOR = 2.1  # Phi in (S1)-(S2)
+THERET_SLOPE = 3 * WALL_FACTOR / (2 * math.pi)  # (S2): L/Rp = THERET_SLOPE dp / E
 # Average normal adult chondrocyte, docs/model.md §1 (Sato standard linear solid fit)
 AVERAGE_CELL = {"k1_Pa": 240.0, "k2_Pa": 160.0, "tau_s": 33.0}
 
@@ -22,6 +23,11 @@ def sato_length_over_Rp(
 def theret_length_over_Rp(pressure_Pa, youngs_modulus_Pa: float, wall_factor: float = WALL_FACTOR) -> np.ndarray:
     """(S2): L/Rp = 3 Phi dp / (2 pi E)."""
     return 3 * wall_factor * np.asarray(pressure_Pa, dtype=float) / (2 * math.pi * youngs_modulus_Pa)
+
+
+def theret_modulus_Pa(pressure_Pa: float, length_over_Rp: float) -> float:
+    """(S2) solved for E: the Young's modulus at which suction pressure_Pa draws length_over_Rp."""
+    return THERET_SLOPE * pressure_Pa / length_over_Rp
 
 
 RAMP_PIECES = 64  # a ramp enters the superposition as this many small steps
@@ -56,3 +62,13 @@ def standard_linear_solid(youngs_modulus_Pa: float, beta: float, relaxation_time
     beta = k2 / k1, lambda = tau k1 / (k1 + k2)."""
     k1 = 2 * youngs_modulus_Pa / 3
     return {"k1_Pa": k1, "k2_Pa": beta * k1, "tau_s": relaxation_time_s * (1 + beta)}
+
+
+def viscoelastic_parameters(k1_Pa: float, k2_Pa: float, tau_s: float) -> dict:
+    """The viscoelastic model's E, beta, lambda from (S1)'s k1, k2, tau: standard_linear_solid
+    inverted."""
+    return {
+        "youngs_modulus_Pa": 1.5 * k1_Pa,
+        "beta": k2_Pa / k1_Pa,
+        "relaxation_time_s": tau_s * k1_Pa / (k1_Pa + k2_Pa),
+    }

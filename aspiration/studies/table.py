@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from aspiration.model.config import ConfigError, read_yaml, set_dotted
-from aspiration.model.half_space import WALL_FACTOR
+from aspiration.model.half_space import THERET_SLOPE, WALL_FACTOR
 from aspiration.studies.sweep import (
     SWEEP_CSV,
     Sweep,
@@ -32,7 +32,6 @@ from aspiration.studies.sweep import (
     read_rows,
 )
 
-THERET_SLOPE = 3 * WALL_FACTOR / (2 * math.pi)  # (S2): L/Rp = 3 Phi dp / (2 pi E)
 TABLE_CSV, TABLE_PNG = "table.csv", "table.png"
 NU_KEY, DIAMETER_KEY = "material.poissons_ratio", "cell.diameter_um"
 MIN_POINTS = 3  # a line and a parabola need at least three loads

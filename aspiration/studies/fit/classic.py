@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from aspiration.model.config import Scene
+from aspiration.model.half_space import WALL_FACTOR, sato_length_over_Rp, theret_modulus_Pa, viscoelastic_parameters
 from aspiration.studies.fit.data import Measured
 
 log = logging.getLogger("aspiration")
@@ -20,20 +21,18 @@ def creep_step_Pa(scene: Scene) -> float:
 
 
 def classic_estimates(scene: Scene, data: Measured) -> dict:
-    from aspiration.model.half_space import WALL_FACTOR
-
     Rp = scene.pipette.inner_radius_um
     L = data.length_um / Rp
     if data.kind == "equilibria":
         dp = data.x - scene.loading.tare_pressure_Pa  # L is measured from the tare
         slope = float(dp @ L / (dp @ dp))
-        E = 3 * WALL_FACTOR / (2 * math.pi * slope)
+        E = theret_modulus_Pa(1.0, slope)
         return {"theret": {"what": "(S2) through the origin, dp counted from the tare", "youngs_modulus_Pa": E}}
     step = creep_step_Pa(scene)
     classic = {
         "theret": {
             "what": "(S2) at the last length, dp the step above the tare",
-            "youngs_modulus_Pa": 3 * WALL_FACTOR * step / (2 * math.pi * L[-1]) if L[-1] > 0 else None,
+            "youngs_modulus_Pa": theret_modulus_Pa(step, L[-1]) if L[-1] > 0 else None,
         }
     }
     if len(L) > 3:  # three parameters and a scatter
@@ -46,8 +45,6 @@ def _sato_fit(t: np.ndarray, L: np.ndarray, step_Pa: float) -> dict:
     equivalents: E = 3 k1 / 2, beta = k2 / k1, lambda = tau k1 / (k1 + k2) (creep time
     tau = lambda (1 + beta))."""
     from scipy.optimize import least_squares
-
-    from aspiration.model.half_space import WALL_FACTOR, sato_length_over_Rp
 
     scale = WALL_FACTOR * step_Pa / math.pi
     k1 = scale / max(L[-1], 1e-12)
@@ -65,9 +62,7 @@ def _sato_fit(t: np.ndarray, L: np.ndarray, step_Pa: float) -> dict:
         "k1_Pa": k1,
         "k2_Pa": k2,
         "tau_s": tau,
-        "youngs_modulus_Pa": 1.5 * k1,
-        "beta": k2 / k1,
-        "relaxation_time_s": tau * k1 / (k1 + k2),
+        **viscoelastic_parameters(k1, k2, tau),
     }
 
 
