@@ -30,8 +30,8 @@ import math
 from dataclasses import dataclass, field
 
 from aspiration.model.config import Scene
-from aspiration.model.geometry import cell_placement
-from aspiration.solver.quantities import BAND_EDGE_OVER_RP
+from aspiration.model.wall import cell_placement
+from aspiration.solver.quantities import BAND_EDGE_OVER_RP, outgrew
 
 # Differences of the stop's suction between levels that are this small (relative) are within what
 # the load path alone moves a stop by on one mesh (E 260 Pa, nu 0.3, Dc/Dp 2: 273.5-278 Pa)
@@ -139,11 +139,6 @@ class MeshCheck:
             self.level = last.level + 1
             return refined(scene, self.level, last.band_over_Rp)
         return refined(scene, last.level, wider_band(last.contact_reach_over_Rp, last.band_over_Rp, self.largest_band))
-
-
-def outgrew(contact_reach_over_Rp: float, band_over_Rp: float) -> bool:
-    """The material on the glass came from within BAND_EDGE_OVER_RP of the fine band's end."""
-    return contact_reach_over_Rp > band_over_Rp - BAND_EDGE_OVER_RP
 
 
 def wider_band(contact_reach_over_Rp: float, band_over_Rp: float, largest_band: float) -> float:

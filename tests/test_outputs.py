@@ -18,7 +18,7 @@ from conftest import EXAMPLES, scene_dict
 from aspiration.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, main
 from aspiration.io.outline import pipette_outline
 from aspiration.model.config import parse_scene
-from aspiration.model.geometry import pipette_wall
+from aspiration.model.wall import pipette_wall
 from aspiration.post.plots import _pipette_wall_um
 
 COARSE = {
@@ -107,7 +107,7 @@ def test_outline_draws_the_roundings_as_the_contact_sees_them():
     scene = parse_scene(scene_dict(pipette__outer_corner_radius_um=0.4))
     rp, ro = 2.5, 3.75
     points = np.array(pipette_outline(scene.pipette))
-    wall = pipette_wall(scene)
+    wall = pipette_wall(scene.pipette)
     for edge in (wall.mouth, wall.outer):
         (cr, cz), s, n = edge.centre, edge.size, edge.exponent
         beside = edge.toward_r * (points[:, 0] / rp - cr) >= -1e-12  # between its two faces

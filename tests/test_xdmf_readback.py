@@ -18,7 +18,7 @@ import pytest
 from conftest import scene_dict
 
 from aspiration.model.config import parse_scene
-from aspiration.model.geometry import pipette_wall
+from aspiration.model.wall import pipette_wall
 from aspiration.run import run_scene
 from meshes.cell import place_cell
 
@@ -77,7 +77,7 @@ def test_mesh_is_the_quadratic_cell_in_um(run):
 
     # in um: the undeformed sphere (units of Rp inside the solver) scaled by Rp
     rp = scene.pipette.inner_radius_um
-    place = place_cell(scene.cell.diameter_um / 2 / rp, pipette_wall(scene))
+    place = place_cell(scene.cell.diameter_um / 2 / rp, pipette_wall(scene.pipette))
     rc_um, zc_um = place.cell_radius * rp, place.centre_z * rp
     assert np.all(x[:, 0] >= 0.0)
     assert np.all(np.hypot(x[:, 0], x[:, 1] - zc_um) <= rc_um * (1 + 1e-12))
@@ -162,7 +162,7 @@ def test_pipette_outline_files(run):
     scene, out = run
     rp = scene.pipette.inner_radius_um
     ro = rp + scene.pipette.wall_um
-    mouth = pipette_wall(scene).mouth
+    mouth = pipette_wall(scene.pipette).mouth
     (cr, cz), s, n = (mouth.centre[0] * rp, mouth.centre[1] * rp), mouth.size * rp, mouth.exponent
     with (out / "pipette.csv").open() as f:
         reader = csv.reader(f)
@@ -182,7 +182,7 @@ def test_pipette_outline_files(run):
     with h5py.File(out / "fields.h5", "r") as h5:
         x = h5["Mesh/mesh/geometry"][...]
     near = x[np.hypot(x[:, 0] - cr, x[:, 1] - cz) < 2 * s]
-    assert pipette_wall(scene).distance(near / rp).min() == pytest.approx(0.0, abs=1e-6)
+    assert pipette_wall(scene.pipette).distance(near / rp).min() == pytest.approx(0.0, abs=1e-6)
     assert np.all((near[:, 0] < rp) | (near[:, 1] < 0) | (np.hypot(cr - near[:, 0], cz - near[:, 1]) > s))
 
     lines = (out / "pipette.vtk").read_text().splitlines()

@@ -1,6 +1,6 @@
 """The pipette wall outline in micrometres, for viewing next to fields.xdmf.
 
-The wall is meshes.pipette's PipetteWall (the profile forms.contact's gap describes) scaled by
+The wall is aspiration.model.wall's PipetteWall (the profile forms.contact's gap describes) scaled by
 Rp: in the r-z plane it occupies Rp <= r <= Ro = Rp + wall, z >= 0, both edges of its end
 rounded. The cell is in z < 0 (its tip is aspirated into z > 0).
 The outline is cut off at a height of HEIGHT_OVER_RP Rp above the mouth.
@@ -16,7 +16,7 @@ import logging
 from pathlib import Path
 
 from aspiration.model.config import Pipette, Scene
-from meshes.pipette import PipetteWall
+from aspiration.model.wall import pipette_wall
 
 log = logging.getLogger("aspiration")
 
@@ -29,10 +29,8 @@ def pipette_outline(pipette: Pipette, height_over_Rp: float = HEIGHT_OVER_RP) ->
     the bore, around the mouth rounding, along the end face, around the outer rounding, up the
     outside (the closing edge across the top is implied)."""
     rp = pipette.inner_radius_um
-    wall = PipetteWall(
-        1.0 + pipette.wall_um / rp, pipette.corner_um / rp, pipette.outer_corner_um / rp, pipette.fillet_exponent
-    )
-    return [(float(r) * rp, float(z) * rp) for r, z in wall.outline(height_over_Rp, FILLET_SEGMENTS)]
+    outline = pipette_wall(pipette).outline(height_over_Rp, FILLET_SEGMENTS)
+    return [(float(r) * rp, float(z) * rp) for r, z in outline]
 
 
 def write_pipette_outline(out_dir: Path, scene: Scene, comm) -> None:

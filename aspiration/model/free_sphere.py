@@ -12,6 +12,7 @@ if TYPE_CHECKING:
 def free_sphere_stretch_of(scene: Scene) -> float:
     """The stretch l of the scene's cell, free, under its cortical tension alone."""
     from aspiration.model.scales import Scales
+    from aspiration.model.wall import cell_radius
     from forms.solid import VOLUMETRIC_ENERGIES
 
     material, scales = scene.material, Scales.of(scene)
@@ -19,7 +20,7 @@ def free_sphere_stretch_of(scene: Scene) -> float:
         VOLUMETRIC_ENERGIES[material.volumetric],
         material.inverse_bulk_over_shear,
         scales.tension(material.cortical_tension_N_per_m),
-        scales.length(scene.cell.diameter_um / 2),
+        cell_radius(scene),
     )
 
 

@@ -14,8 +14,8 @@ import ufl
 from mpi4py import MPI
 
 from aspiration.model.config import Scene
-from aspiration.model.scales import Scales
-from meshes import CellMesh, CellPlacement, PipetteWall, Tags, cell_in_pipette, place_cell
+from aspiration.model.wall import cell_radius, pipette_wall
+from meshes import CellMesh, CellPlacement, PipetteWall, Tags, cell_in_pipette
 
 # Facet integrals see the sharp contact onset: they are cheap (1D), so integrate them finely.
 SURFACE_QUADRATURE_DEGREE = 6
@@ -96,28 +96,10 @@ def cell_size(mesh: dolfinx.mesh.Mesh) -> dolfinx.fem.Function:
     return h
 
 
-def pipette_wall(scene: Scene) -> PipetteWall:
-    """The scene's pipette wall in units of Rp."""
-    scales, p = Scales.of(scene), scene.pipette
-    return PipetteWall(
-        1.0 + scales.length(p.wall_um), scales.length(p.corner_um), scales.length(p.outer_corner_um), p.fillet_exponent
-    )
-
-
-def cell_radius(scene: Scene) -> float:
-    """The cell's radius in units of Rp."""
-    return Scales.of(scene).length(scene.cell.diameter_um / 2)
-
-
-def cell_placement(scene: Scene) -> CellPlacement:
-    """Where the scene's undeformed cell rests on its pipette, without meshing it."""
-    return place_cell(cell_radius(scene), pipette_wall(scene))
-
-
 def build_geometry(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Geometry:
     m = scene.mesh
     tongue = m.tongue_size_over_Rp if m.tongue_size_over_Rp is not None else 2 * m.mouth_size_over_Rp
-    wall = pipette_wall(scene)
+    wall = pipette_wall(scene.pipette)
     cell_mesh = cell_in_pipette(
         cell_radius(scene),
         wall,

@@ -21,7 +21,7 @@ from aspiration.model.problem import AspirationProblem
 from aspiration.model.scales import Scales
 from aspiration.solver.equilibrium import Equilibrium
 from aspiration.solver.newton import Border, NewtonReport
-from aspiration.solver.quantities import BAND_EDGE_OVER_RP
+from aspiration.solver.quantities import outgrew
 from aspiration.solver.seating import SeatingFailed, seat
 from aspiration.solver.signals import StopOnSignals, stop_requested
 from aspiration.solver.stability import TangentInertia
@@ -203,7 +203,7 @@ class AspirationRun:
                 state,
                 state.min_volume_ratio,
             )
-        if state.contact_reach > band - BAND_EDGE_OVER_RP:
+        if outgrew(state.contact_reach, band):
             self._warn_once(
                 "past band",
                 "the material on the glass comes from %.2f Rp beyond the touch point, the end of the fine mouth "

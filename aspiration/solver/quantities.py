@@ -28,6 +28,11 @@ from forms.kinematics import radius
 BAND_EDGE_OVER_RP = 0.25
 
 
+def outgrew(contact_reach_over_Rp: float, band_over_Rp: float) -> bool:
+    """The material on the glass came from within BAND_EDGE_OVER_RP of the fine band's end."""
+    return contact_reach_over_Rp > band_over_Rp - BAND_EDGE_OVER_RP
+
+
 def global_max(comm: MPI.Comm, values: np.ndarray) -> float:
     return comm.allreduce(float(values.max()) if values.size else -math.inf, op=MPI.MAX)
 

@@ -33,7 +33,7 @@ class Solves:
     than one band repeats itself on the last (aspiration.studies.fit.fitting)."""
 
     def __init__(self, scene: Scene, comm: MPI.Comm, needed_length: float = math.inf):
-        from aspiration.model.geometry import cell_placement
+        from aspiration.model.wall import cell_placement
 
         self.scene, self.comm, self.needed_length = scene, comm, needed_length
         self.largest_band = cell_placement(scene).largest_band
