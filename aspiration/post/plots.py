@@ -45,11 +45,9 @@ def plot_length(directory: Path, out: Path | None = None, results: tuple[dict, d
     columns, summary = results or read_results(directory)
     scene = parse_scene(summary["inputs"], "inputs") if summary else None
     fig, ax = plt.subplots(figsize=(7.0, 4.6), constrained_layout=True)
-    protocol = not np.all(np.isnan(columns["time_s"]))
+    protocol = _is_protocol(columns)
     x = columns["time_s"] if protocol else columns["pressure_Pa"]
-    L, requested = columns["length_over_Rp"], columns["requested"] == 1
-    ax.plot(x, L, "-", lw=0.8, color="C0", label="finite elements")
-    ax.plot(x[requested], L[requested], "o", ms=4.5, color="C0", label="requested states")
+    _length_curve(ax, x, columns, "C0", 4.5, "finite elements", "requested states")
     if scene is not None:
         for n, (xs, Ls, style, label) in enumerate(_half_space_curves(scene), 1):
             ax.plot(xs, Ls, style, lw=1.2, color=f"C{n}", label=label)
@@ -67,6 +65,18 @@ def plot_length(directory: Path, out: Path | None = None, results: tuple[dict, d
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def _is_protocol(columns: dict) -> bool:
+    """The run followed a time protocol (its CSV has times), not equilibria."""
+    return not np.all(np.isnan(columns["time_s"]))
+
+
+def _length_curve(ax, x, columns: dict, colour: str, ms: float, line_label, marker_label) -> None:
+    """L/Rp against x: every state on a thin line, the requested ones as markers."""
+    L, requested = columns["length_over_Rp"], columns["requested"] == 1
+    ax.plot(x, L, "-", lw=0.8, color=colour, label=line_label)
+    ax.plot(x[requested], L[requested], "o", ms=ms, color=colour, label=marker_label)
 
 
 def _half_space_curves(scene) -> list[tuple[np.ndarray, np.ndarray, str, str]]:
@@ -646,22 +656,12 @@ def plot_sweep(scenes: list[tuple[str, Path]], path: Path) -> Path:
             continue
         if "inputs" not in summary:  # its summary.json comes when the run ends
             continue
-        protocol = not np.all(np.isnan(columns["time_s"]))
+        protocol = _is_protocol(columns)
         kinds.add(protocol)
         E = summary["inputs"]["material"]["youngs_modulus_Pa"]
         x = columns["time_s"] if protocol else columns["pressure_Pa"] / E
-        L, requested = columns["length_over_Rp"], columns["requested"] == 1
         status = summary.get("status", "completed")
-        colour = f"C{n % 10}"
-        ax.plot(x, L, "-", lw=0.8, color=colour)
-        ax.plot(
-            x[requested],
-            L[requested],
-            "o",
-            ms=4,
-            color=colour,
-            label=label + ("" if status == "completed" else f" ({status})"),
-        )
+        _length_curve(ax, x, columns, f"C{n % 10}", 4, None, label + ("" if status == "completed" else f" ({status})"))
     ax.set_xlabel(
         {True: "time (s)", False: "suction Δp / E"}.get(next(iter(kinds)), "")
         if len(kinds) == 1
