@@ -94,7 +94,7 @@ def test_warnings_are_counted_in_the_summary_and_repeated_at_the_end(tmp_path, t
     err = capfd.readouterr().err.splitlines()
     summary = json.loads((tmp_path / "loud" / "summary.json").read_text())
     assert summary["states_over_penetration_tolerance"] >= 1
-    [warning] = [w for w in summary["warnings"] if w["message"].startswith("penetration")]
+    [warning] = [w for w in summary["warnings"] if "exceeds solver.contact.max_penetration_over_Rp" in w["message"]]
     last_progress = max(i for i, line in enumerate(err) if "ETA" in line)
     repeat = err.index("1 warning during the run (counted in its summary):")
     assert repeat > last_progress and err[repeat + 1].strip() == warning["message"]

@@ -87,7 +87,6 @@ class AspirationRun:
         self.markers: list[tuple[str, State]] = []  # (segment end label, state) for summaries
         self.step_factors: list[float] = []  # what the history's error monitors suggest
         self.expelled = 0.0  # fluid volume expelled since the tare (biphasic), Rp^3 / (2 pi)
-        self.warned: set[str] = set()  # what this run has warned about once already
 
     # -- the stages ----------------------------------------------------------------------------
     def seat(self) -> State:
@@ -186,14 +185,25 @@ class AspirationRun:
         )
 
     def _warn_about_the_mesh(self, state: State) -> None:
-        """Once per run each: where the mesh under the lip gives out, L from this state on carries
-        more than the preset's mesh error. Elements inside out at a node (J <= 0 between the Gauss
-        points) are the mesh, not the material; material from beyond the fine mouth band on the
-        glass has coarser elements on the lip (the mesh check widens the band of a run that stops
-        there). Not past the length the caller reads (Equilibrium.used_length)."""
+        """Once per run each (per fit, whose solves share Equilibrium.warned): where the penalty
+        lets the cell sink into the glass beyond the tolerance, or the mesh under the lip gives
+        out, L from this state on carries more than the preset's mesh error. Elements inside out
+        at a node (J <= 0 between the Gauss points) are the mesh, not the material; material from
+        beyond the fine mouth band on the glass has coarser elements on the lip (the mesh check
+        widens the band of a run that stops there). Not past the length the caller reads
+        (Equilibrium.used_length)."""
         if state.length > self.eq.used_length:
             return
         band = self.scene.mesh.mouth_band_over_Rp
+        if state.penetration > self.eq.max_penetration:
+            self._warn_once(
+                "penetration",
+                "the penetration %.2e Rp exceeds solver.contact.max_penetration_over_Rp = %.1e (the CSV has it per "
+                "state): refine the mouth or raise solver.contact.penalty_factor",
+                state,
+                state.penetration,
+                self.eq.max_penetration,
+            )
         if state.min_volume_ratio <= 0:
             self._warn_once(
                 "inverted",
@@ -216,8 +226,8 @@ class AspirationRun:
             )
 
     def _warn_once(self, key: str, what: str, state: State, *args) -> None:
-        if key not in self.warned:
-            self.warned.add(key)
+        if key not in self.eq.warned:
+            self.eq.warned.add(key)
             log.warning(f"at dp = %.4g Pa {what} (docs/robustness.md)", self.scales.to_Pa(state.suction), *args)
 
     def record(self, reports: list[NewtonReport], requested: bool) -> State:

@@ -116,7 +116,7 @@ class Equilibrium:
         self.max_penetration = scene.solver.contact.max_penetration_over_Rp
         self.sealed = scene.solver.contact.sealed_over_suction
         self.band = float(problem.contact.smoothing.value)
-        self.warned_penetration = False
+        self.warned: set[str] = set()  # what the runs on this equilibrium warned about once (a fit shares one)
         self.used_length = math.inf  # L/Rp up to which the caller reads the states: the mesh warnings keep to them
 
     def solve(
@@ -154,8 +154,6 @@ class Equilibrium:
                     log.debug(
                         "the seal did not settle on the sealed arc; kept at %.2f deg", math.degrees(float(seal.value))
                     )
-                if not seating:
-                    self._check_penetration()
                 return True, reports
             log.debug("re-solving with the seal at %.2f deg", math.degrees(float(seal.value)))
         problem.w.x.array[:] = start
@@ -172,17 +170,6 @@ class Equilibrium:
         new = seal_for_arc(arc, used, float(knobs.seal_half_width.value))
         knobs.seal_angle.value = new
         return abs(new - used) > 1e-6
-
-    def _check_penetration(self) -> None:
-        penetration = self.contact.max_penetration()
-        if penetration > self.max_penetration and not self.warned_penetration:
-            log.warning(
-                "penetration %.2e Rp exceeds solver.contact.max_penetration_over_Rp = %.1e (the CSV has it "
-                "per state): refine the mouth or raise solver.contact.penalty_factor",
-                penetration,
-                self.max_penetration,
-            )
-            self.warned_penetration = True
 
     def seal_radius(self) -> float:
         """Radius of the seal's point on the glass: where its ray from the mouth rounding's centre

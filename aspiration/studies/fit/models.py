@@ -41,6 +41,7 @@ class Solves:
         self.count, self.seconds, self.widenings = 0, 0.0, 0
         self.bands: list[float] = []  # the band of each solve's states handed back
         self.stop_reason: str | None = None  # why the last solve stopped before its loading ended
+        self.warned: set[str] = set()  # what the solves warned about, shared so that each warns once
 
     def _build(self):
         from aspiration.model.geometry import build_geometry
@@ -85,7 +86,7 @@ class Solves:
 
         start = time.perf_counter()
         simulation = Simulation(scene, geometry=self.geometry)
-        simulation.equilibrium.warned_penetration = self.count > 0  # the penetration warning once per fit
+        simulation.equilibrium.warned = self.warned  # each warning once per fit, not once per solve
         simulation.equilibrium.used_length = self.needed_length
 
         def on_state(state):
