@@ -44,6 +44,14 @@ STOP_AGREEMENT = 0.05
 # and from 1.94 Rp of a 2 Rp one
 BAND_AHEAD_OVER_RP = 1.0  # a widened band reaches this far past that material, rounded up to 0.5 Rp
 MAX_WIDENINGS = 2
+# nu >= 0.499 (kappa about 500 G and more): where the P2/P1 pair gives way under the lip's squeeze
+# and the volume least squares made the incompressible small cell's stop converge (docs/robustness.md)
+STIFF_IN_VOLUME_NU = 0.499
+INCOMPRESSIBLE_REMEDY = (
+    "; for a cell this close to incompressible, mesh.volume_least_squares_over_G: 10 with "
+    "solver.refine_on_stop: 3 holds the volume element by element, and made such a stop converge "
+    "(docs/robustness.md)"
+)
 
 
 def refined(scene: Scene, level: int, band_over_Rp: float | None = None) -> Scene:
@@ -108,13 +116,14 @@ class MeshCheck:
     largest_band: float = math.inf  # the cell's surface allows no wider band (Rp)
     level: int = 0  # of the attempt under way
     done: bool = False
+    remedy: str = ""  # what to try where the stop moves with the mesh
 
     @classmethod
     def of(cls, scene: Scene) -> MeshCheck | None:
         """Equilibrium runs only: a time protocol's stop has no single suction to compare."""
         if scene.solver.refine_on_stop == 0 or scene.loading.protocol is not None:
             return None
-        return cls(scene.solver.refine_on_stop, largest_band=cell_placement(scene).largest_band)
+        return cls(scene.solver.refine_on_stop, largest_band=cell_placement(scene).largest_band, remedy=_remedy(scene))
 
     def record(self, attempt: Attempt) -> str:
         """Keep an attempt that stopped, that outgrew its band, or that completed after either.
@@ -129,7 +138,7 @@ class MeshCheck:
             self.done = widenings > MAX_WIDENINGS or attempt.band_over_Rp >= self.largest_band
         else:
             self.done = attempt.status == "completed" or attempt.level >= self.levels
-        return verdict(self.attempts) if self.done and len(self.attempts) > 1 else ""
+        return verdict(self.attempts, self.remedy) if self.done and len(self.attempts) > 1 else ""
 
     def next_scene(self, scene: Scene) -> Scene:
         """The next attempt: the same sizes with a wider band where the last one's contact
@@ -148,8 +157,16 @@ def wider_band(contact_reach_over_Rp: float, band_over_Rp: float, largest_band: 
     return min(ahead, largest_band)
 
 
-def verdict(attempts: list[Attempt]) -> str:
-    """One clause for the run's message: what refining the mesh showed about the first stop."""
+def _remedy(scene: Scene) -> str:
+    """The volume least squares, for a u-p solid this stiff in volume that runs without it."""
+    material, mesh = scene.material, scene.mesh
+    stiff = material.model != "biphasic" and material.poissons_ratio >= STIFF_IN_VOLUME_NU
+    return INCOMPRESSIBLE_REMEDY if stiff and mesh.volume_least_squares_over_G == 0 else ""
+
+
+def verdict(attempts: list[Attempt], remedy: str = "") -> str:
+    """One clause for the run's message: what refining the mesh showed about the first stop (with
+    the remedy where it moves with the mesh)."""
     first = attempts[0].band_over_Rp
     stops = ", ".join(a.label(first) for a in attempts)
     last = attempts[-1]
@@ -175,7 +192,7 @@ def verdict(attempts: list[Attempt]) -> str:
         )
     if converges([a.reached_Pa for a in compared]):
         return f"the stop converges with the mesh ({stops}), so it is the model's, not the mesh's"
-    return f"the stop moves with the mesh ({stops}): it is the mesh's, not shown to be the model's"
+    return f"the stop moves with the mesh ({stops}): it is the mesh's, not shown to be the model's{remedy}"
 
 
 def _widened(first: Attempt, last: Attempt, stops: str) -> str:

@@ -210,3 +210,18 @@ def test_a_band_is_never_widened_past_the_cells_surface_and_a_seating_failure_is
     assert not Attempt(0, 0.07, 0.2, "failed", 0.0, 0.0, 0.0).outgrew_band  # no state: nothing on the glass
     seating = verdict([*_attempts(500.0, 498.0), Attempt(2, 0.035, 1.0, "failed", 0.0, 0.0, 0.0)])
     assert "the seating failed on a finer mesh" in seating
+
+
+@pytest.mark.parametrize(
+    ("nu", "least_squares", "remedied"), [(0.5, 0.0, True), (0.499, 0.0, True), (0.49, 0.0, False), (0.5, 10.0, False)]
+)
+def test_a_stop_that_moves_with_the_mesh_names_the_volume_least_squares_for_an_incompressible_cell(
+    nu, least_squares, remedied
+):
+    """Only where the P2/P1 pair gives way (nu >= 0.499) and the term is off; only on that verdict."""
+    material = {"model": "elastic", "youngs_modulus_Pa": 260.0, "poissons_ratio": nu}
+    scene = parse_scene(scene_dict(material=material, mesh__volume_least_squares_over_G=least_squares))
+    check = MeshCheck.of(scene)
+    moved = verdict(_attempts(642.7, 647.8, 655.8), check.remedy)
+    assert moved.startswith("the stop moves with the mesh") and ("volume_least_squares_over_G: 10" in moved) == remedied
+    assert "volume_least_squares" not in verdict(_attempts(278.2, 276.7, 274.7), check.remedy)  # converged
