@@ -207,17 +207,14 @@ def _widened(first: Attempt, last: Attempt, stops: str) -> str:
 
 
 def converges(reached: list[float]) -> bool:
-    """Stops on three or more levels agree, judged on the finest three: the differences between
-    them are both within PATH_NOISE; or neither is above STOP_AGREEMENT, the second is at most
-    half the first and within PATH_NOISE, so that what further refinement could still add (the
-    geometric tail of the differences, at most the last one) is within PATH_NOISE too. (A limit
-    point on a coarse mesh sits on a sawtooth as tall as a mouth element's snap: E 260 Pa,
-    nu 0.5, Dc/Dp 2 peaks at 617.6, 601.1 and 596 Pa. A coarser level can land near a finer one
-    by chance, before the differences shrink: with the volume least squares, 610.0, 608.7, 598.0
-    and 596.0 Pa on a 3 Rp band.)"""
+    """Stops on three or more levels agree: the differences between levels are all within
+    PATH_NOISE; or none is above STOP_AGREEMENT, they at least halve from level to level and the
+    last is within PATH_NOISE, so that what further refinement could still add (the geometric
+    tail of the differences, at most the last one) is within PATH_NOISE too. (A limit point on a
+    coarse mesh sits on a sawtooth as tall as a mouth element's snap: E 260 Pa, nu 0.5, Dc/Dp 2
+    peaks at 617.6, 601.1 and 596 Pa.)"""
     if len(reached) < 3 or min(reached) <= 0:  # a seating that failed reached no state to compare
         return False
-    finest = reached[-3:]
-    steps = [abs(b - a) / finest[-1] for a, b in zip(finest, finest[1:])]
+    steps = [abs(b - a) / reached[-1] for a, b in zip(reached, reached[1:])]
     halving = all(later <= 0.5 * earlier for earlier, later in zip(steps, steps[1:]))
     return max(steps) <= PATH_NOISE or (max(steps) <= STOP_AGREEMENT and halving and steps[-1] <= PATH_NOISE)

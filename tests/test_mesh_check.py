@@ -40,10 +40,9 @@ def test_each_level_divides_every_size_by_sqrt_2_and_two_levels_halve_them():
         ((513.6, 511.0, 509.5), True),  # E 480 Pa, nu 0.3, Dc/Dp 2: (S4) again
         ((685.6, 685.3, 677.1), False),  # E 480 Pa, nu 0.4, Dc/Dp 2: 0.04% and then 1.2%
         ((300.0, 290.0, 299.0), False),  # 3% apart and not shrinking
-        ((610.0, 608.7, 598.0, 596.0), True),  # nu 0.5 with the volume least squares, band 3 Rp: the finest three
-        ((626.3, 605.7, 596.4, 595.6), True),  # the same on a 2.5 Rp band
-        ((617.4, 607.3, 595.2, 601.3, 551.6), False),  # nu 0.5 without it: the finest level stops 9% lower
-        ((600.0, 560.0, 598.0, 597.0), False),  # the finest three: 6.4% is above STOP_AGREEMENT
+        ((626.3, 605.7, 596.4, 595.6), True),  # nu 0.5 with the volume least squares, band 2.5 Rp
+        ((610.0, 608.7, 598.0, 596.0), False),  # the same on 3 Rp: 0.2%, 1.8%, 0.34%, not shrinking
+        ((498.6, 513.6, 527.8, 527.9), False),  # quads with it: elements inside out; the finest three pass
         ((278.2, 276.7), False),  # one refinement cannot tell
         ((0.0, 0.0, 0.0), False),  # the seating failed on every level: no state to compare
     ],

@@ -512,8 +512,8 @@ class SolverSettings(Strict):
         2,
         description="how many times `aspirate run` repeats a stopped equilibrium run with every element "
         "size divided by sqrt 2 (aspiration.mesh_check), first widening the mouth band where the contact "
-        "outgrew it: a finer mesh that completes is the result, and stops that agree on the finest three "
-        "levels are reported as the model's. A run that completes with its contact past the band's end is repeated on "
+        "outgrew it: a finer mesh that completes is the result, and stops that agree on every level are "
+        "reported as the model's. A run that completes with its contact past the band's end is repeated on "
         "a wider band too, which is then the result; 0: off",
     )
 
