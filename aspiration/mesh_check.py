@@ -158,10 +158,10 @@ def wider_band(contact_reach_over_Rp: float, band_over_Rp: float, largest_band: 
 
 
 def _remedy(scene: Scene) -> str:
-    """The volume least squares, for a u-p solid this stiff in volume that runs without it."""
-    material, mesh = scene.material, scene.mesh
-    stiff = material.model != "biphasic" and material.poissons_ratio >= STIFF_IN_VOLUME_NU
-    return INCOMPRESSIBLE_REMEDY if stiff and mesh.volume_least_squares_over_G == 0 else ""
+    """The volume least squares, for a cell this stiff in volume that runs without it (the check
+    sees equilibrium runs only: elastic cells, whose p is the u-p solid's)."""
+    stiff = scene.material.poissons_ratio >= STIFF_IN_VOLUME_NU
+    return INCOMPRESSIBLE_REMEDY if stiff and scene.mesh.volume_least_squares_over_G == 0 else ""
 
 
 def verdict(attempts: list[Attempt], remedy: str = "") -> str:

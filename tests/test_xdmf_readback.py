@@ -18,9 +18,8 @@ import pytest
 from conftest import scene_dict
 
 from aspiration.model.config import parse_scene
-from aspiration.model.wall import pipette_wall
+from aspiration.model.wall import cell_placement, pipette_wall
 from aspiration.run import run_scene
-from meshes.cell import place_cell
 
 PRESSURES_PA = [60.0, 120.0]
 TIMES = [0.0, 1.0, 2.0]  # the tare is state 0, then one state per requested pressure
@@ -77,7 +76,7 @@ def test_mesh_is_the_quadratic_cell_in_um(run):
 
     # in um: the undeformed sphere (units of Rp inside the solver) scaled by Rp
     rp = scene.pipette.inner_radius_um
-    place = place_cell(scene.cell.diameter_um / 2 / rp, pipette_wall(scene.pipette))
+    place = cell_placement(scene)
     rc_um, zc_um = place.cell_radius * rp, place.centre_z * rp
     assert np.all(x[:, 0] >= 0.0)
     assert np.all(np.hypot(x[:, 0], x[:, 1] - zc_um) <= rc_um * (1 + 1e-12))

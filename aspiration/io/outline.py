@@ -1,8 +1,9 @@
 """The pipette wall outline in micrometres, for viewing next to fields.xdmf.
 
-The wall is aspiration.model.wall's PipetteWall (the profile forms.contact's gap describes) scaled by
-Rp: in the r-z plane it occupies Rp <= r <= Ro = Rp + wall, z >= 0, both edges of its end
-rounded. The cell is in z < 0 (its tip is aspirated into z > 0).
+The wall is meshes.pipette's PipetteWall (the profile forms.contact's gap describes), as
+aspiration.model.wall builds it, scaled by Rp: in the r-z plane it occupies Rp <= r <= Ro =
+Rp + wall, z >= 0, both edges of its end rounded. The cell is in z < 0 (its tip is aspirated
+into z > 0).
 The outline is cut off at a height of HEIGHT_OVER_RP Rp above the mouth.
 
 pipette.csv: columns r_um,z_um, a closed polygon (the first point repeated at the end).

@@ -26,7 +26,7 @@ def classic_estimates(scene: Scene, data: Measured) -> dict:
     if data.kind == "equilibria":
         dp = data.x - scene.loading.tare_pressure_Pa  # L is measured from the tare
         slope = float(dp @ L / (dp @ dp))
-        E = theret_modulus_Pa(1.0, slope)
+        E = theret_modulus_Pa(1.0, slope)  # slope: L/Rp per Pa
         return {"theret": {"what": "(S2) through the origin, dp counted from the tare", "youngs_modulus_Pa": E}}
     step = creep_step_Pa(scene)
     classic = {

@@ -63,7 +63,8 @@ class Solves:
 
     def _widen(self, states: list) -> bool:
         """Move to a wider band if the states the data need had the band's end on the glass."""
-        from aspiration.mesh_check import MAX_WIDENINGS, outgrew, refined, wider_band
+        from aspiration.mesh_check import MAX_WIDENINGS, refined, wider_band
+        from aspiration.solver.quantities import outgrew
 
         reach = max((s.contact_reach for s in states if s.length <= self.needed_length), default=0.0)
         band = self.band_over_Rp
